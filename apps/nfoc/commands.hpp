@@ -15,5 +15,6 @@ Command AddCare(CLI::App& app);
 Command AddRange(CLI::App& app);
 Command AddCtrb(CLI::App& app);
 Command AddReproduce(CLI::App& app);
+Command AddMontecarlo(CLI::App& app);
 
 }  // namespace nfoc::cli

@@ -44,6 +44,7 @@ int main(int argc, char** argv) {
   add(AddRange(app));
   add(AddCtrb(app));
   add(AddReproduce(app));
+  add(AddMontecarlo(app));
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
