@@ -2,6 +2,7 @@
 // the 5-state robot and the 6-state saturated one, and whole 10 s closed-loop runs. The first
 // benchmarks pin the reference path (warm start off) so they measure what BENCHMARKS.md's first
 // section measured; the warm-started ones compare both paths in one run.
+#include <cmath>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -9,6 +10,7 @@
 #include "nfoc/control/nfoc_controller.hpp"
 #include "nfoc/control/twr_controllers.hpp"
 #include "nfoc/experiments/twr_scenario.hpp"
+#include "nfoc/model/saturation.hpp"
 #include "nfoc/model/twr_model.hpp"
 #include "nfoc/sim/twr_run.hpp"
 
@@ -67,30 +69,35 @@ void SetWarm(Controller& c, bool on) {
   dynamic_cast<NfocController&>(c).set_warm_start(WarmStartOptions{.enabled = on});
 }
 
-// The states of a reference 10 s NFOC run from 60 deg at dt = 1 ms, in order, so each update's
-// warm start is the previous sample's P, as in the control loop.
-const std::vector<Eigen::VectorXd>& RunStates() {
-  static const std::vector<Eigen::VectorXd> states = [] {
+// The states of a reference 10 s NFOC run from 60 deg at dt = 10^-dt_exp s, in order, so each
+// update's warm start is the previous sample's P, as in the control loop.
+const std::vector<Eigen::VectorXd>& RunStates(int dt_exp) {
+  static std::vector<Eigen::VectorXd> by_exp[5];
+  std::vector<Eigen::VectorXd>& xs = by_exp[dt_exp];
+  if (xs.empty()) {
     const TwrModel model(Ev3Spec().Resolve());
     ControllerDesign d = DesignTwrController(ControllerKind::kNfoc, model, TwrWeights{});
     SetWarm(*d.controller, false);
     TwrRunOptions o;
     o.pitch_deg = 60.0;
-    o.sim.dt = 1e-3;
+    o.sim.dt = std::pow(10.0, -dt_exp);
     const TwrRunResult r = RunTwr(model, *d.controller, o);
-    std::vector<Eigen::VectorXd> xs;
     for (Eigen::Index k = 0; k < r.sim.trajectory.x.cols(); ++k)
       xs.push_back(r.sim.trajectory.x.col(k));
-    return xs;
-  }();
-  return states;
+  }
+  return xs;
 }
 
-// Arg: 1 = warm start on, 0 = reference. One iteration is one update at the next state along the
-// run (wrapping round at the end, one far jump per 10 001 updates).
+void ReportFallbacks(benchmark::State& state, const NfocController& c) {
+  const double tried = static_cast<double>(c.warm_solves() + c.warm_fallbacks());
+  state.counters["fallback_rate"] = tried > 0 ? c.warm_fallbacks() / tried : 0.0;
+}
+
+// Args: dt = 10^-dt_exp s, warm start on (1) or reference (0). One iteration is one update at the
+// next state along the run (wrapping round at the end: one far jump per run, a fallback).
 void BM_NfocUpdate5AlongRun(benchmark::State& state) {
-  const bool warm = state.range(0) != 0;
-  const auto& xs = RunStates();
+  const bool warm = state.range(1) != 0;
+  const auto& xs = RunStates(static_cast<int>(state.range(0)));
   const TwrModel model(Ev3Spec().Resolve());
   NfocController c(model, TwrWeights{}.Q.asDiagonal(), TwrWeights{}.R.asDiagonal());
   c.set_warm_start(WarmStartOptions{.enabled = warm});
@@ -101,11 +108,50 @@ void BM_NfocUpdate5AlongRun(benchmark::State& state) {
     benchmark::DoNotOptimize(u.data());
     if (++k == xs.size()) k = 0;
   }
-  const double tried = static_cast<double>(c.warm_solves() + c.warm_fallbacks());
-  state.counters["fallback_rate"] = tried > 0 ? c.warm_fallbacks() / tried : 0.0;
-  state.SetLabel(warm ? "warm 60 deg run dt 1 ms" : "reference 60 deg run dt 1 ms");
+  ReportFallbacks(state, c);
+  state.SetLabel(warm ? "warm" : "reference");
 }
-BENCHMARK(BM_NfocUpdate5AlongRun)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_NfocUpdate5AlongRun)
+    ->ArgNames({"dt_exp", "warm"})
+    ->Args({3, 0})
+    ->Args({3, 1})
+    ->Args({4, 0})
+    ->Args({4, 1})
+    ->Unit(benchmark::kMicrosecond);
+
+// The 6-state saturation-augmented model at 48 V (Section 4.3): the states of a reference 10 s
+// run from 20 deg at dt = 1 ms, in order. Arg: warm start on (1) or reference (0).
+void BM_NfocUpdate6SaturatedAlongRun(benchmark::State& state) {
+  const bool warm = state.range(0) != 0;
+  TwrScenario s;
+  s.saturation_V = kMaxonEc60Volts;
+  CareSummary why;
+  static const std::vector<Eigen::VectorXd> xs = [&] {
+    auto e = TwrExperiment::Build(s, &why);
+    SetWarm(e->controller(), false);
+    TwrRunOptions o;
+    o.pitch_deg = 20.0;
+    o.sim.dt = 1e-3;
+    const TwrRunResult r = e->Run(o);
+    std::vector<Eigen::VectorXd> v;
+    for (Eigen::Index k = 0; k < r.sim.trajectory.x.cols(); ++k)
+      v.push_back(r.sim.trajectory.x.col(k));
+    return v;
+  }();
+  auto e = TwrExperiment::Build(s, &why);
+  auto& c = dynamic_cast<NfocController&>(e->controller());
+  c.set_warm_start(WarmStartOptions{.enabled = warm});
+  Eigen::VectorXd u(1);
+  std::size_t k = 0;
+  for (auto _ : state) {
+    c.Compute(xs[k], u);
+    benchmark::DoNotOptimize(u.data());
+    if (++k == xs.size()) k = 0;
+  }
+  ReportFallbacks(state, c);
+  state.SetLabel(warm ? "warm" : "reference");
+}
+BENCHMARK(BM_NfocUpdate6SaturatedAlongRun)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 // Args: dt = 10^-exponent s, warm start on (1) or off (0). 10 s from 60 deg.
 void BM_Run10sNfoc(benchmark::State& state) {

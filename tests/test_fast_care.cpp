@@ -1,10 +1,12 @@
-// Tests of NfocController's warm-started Newton-Kleinman gain update (WarmStartOptions) against
-// the reference path (the Hamiltonian Schur SolveCare on every update).
+// Tests of NfocController's warm-started gain update (WarmStartOptions; for n <= 8 the
+// fixed-size FixedCareSolver) against the reference path (the Hamiltonian Schur SolveCare on
+// every update).
 //
-// Tolerances: the warm path stops at a relative CARE residual of 1e-11; the reference reaches a
-// few eps. Their P agree to the forward error, cond(CARE) * residual, and the tests ask for 1e-10
-// relative (Frobenius) for every update that did not fall back. A fallback is the reference solve,
-// so its P is the reference P exactly; the number of fallbacks is asserted as observed.
+// Tolerances: the warm path takes at least one correction step and stops at a relative CARE
+// residual of 1e-12; the reference reaches a few eps. Their P agree to the forward error,
+// cond(CARE) * residual, and the tests ask for 1e-10 relative (Frobenius) for every update that
+// did not fall back (issue 4's bound). A fallback is the reference solve, so its P is the
+// reference P exactly; the number of fallbacks is asserted as observed.
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -17,6 +19,7 @@
 #include "nfoc/control/nfoc_controller.hpp"
 #include "nfoc/control/twr_controllers.hpp"
 #include "nfoc/error.hpp"
+#include "nfoc/experiments/twr_scenario.hpp"
 #include "nfoc/model/parameters.hpp"
 #include "nfoc/model/twr_model.hpp"
 #include "nfoc/sim/twr_run.hpp"
@@ -31,11 +34,12 @@ constexpr double kPTolerance = 1e-10;  // relative Frobenius, warm P vs referenc
 // The seeded pairs are far apart (up to 10 deg of pitch in one 1 ms step at 10000 deg/s, and an
 // arbitrary jump between pairs), so most fall back. The reference run from 87.2 deg at dt = 1 ms
 // diverges after 159 samples, where almost every update falls back.
-constexpr long kSeededFallbacks = 393;
-constexpr long kRun60Dt3Fallbacks = 115;
+// Along real runs only the first update (from the x = 0 design's P) falls back.
+constexpr long kSeededFallbacks = 347;
+constexpr long kRun60Dt3Fallbacks = 1;
 constexpr long kRun60Dt4Fallbacks = 1;
-constexpr long kRun87Dt3Fallbacks = 159;
-constexpr long kRun87Dt4Fallbacks = 1287;
+constexpr long kRun87Dt3Fallbacks = 139;
+constexpr long kRun87Dt4Fallbacks = 1;
 
 NfocController& AsNfoc(ControllerDesign& d) {
   auto* c = dynamic_cast<NfocController*>(d.controller.get());
@@ -191,6 +195,81 @@ TEST(FastCare, ExtendedFallbackStillComposes) {
     ASSERT_TRUE(c.Compute(x, u));
   }
   EXPECT_EQ(c.warm_solves(), 19);
+}
+
+// The saturation-augmented 6-state model at 48 V (Section 4.3), where the CARE is badly
+// conditioned: x6 far past lambda makes B d phi(x6)/x6 tiny while Q_c's q66 = 2 phi^2 R11 stays.
+// Pairs of nearby states with x6 up to 1e4 lambda, compared with the reference path.
+TEST(FastCare, SaturatedStatesMatchReference) {
+  TwrScenario s;
+  s.saturation_V = kMaxonEc60Volts;
+  CareSummary why;
+  auto fast = TwrExperiment::Build(s, &why);
+  auto ref = TwrExperiment::Build(s, &why);
+  ASSERT_TRUE(fast && ref) << why.BriefReport();
+  auto& f = dynamic_cast<NfocController&>(fast->controller());
+  auto& r = dynamic_cast<NfocController&>(ref->controller());
+  r.set_warm_start(WarmStartOptions{.enabled = false});
+  std::mt19937_64 rng(4816);
+  std::uniform_real_distribution<double> pitch(-80.0, 80.0), rate(-3000.0, 3000.0),
+      small(-1.0, 1.0), decades(-1.0, 4.0);
+  long checked = 0, warm_checked = 0;
+  double worst = 0.0;
+  for (int k = 0; k < 150; ++k) {
+    Eigen::VectorXd x(6);
+    const double x6 = (small(rng) < 0 ? -1 : 1) * kMaxonEc60Volts * std::pow(10.0, decades(rng));
+    x << small(rng), 10 * small(rng), pitch(rng) * kDegToRad, rate(rng) * kDegToRad, small(rng), x6;
+    for (int step = 0; step < 3; ++step) {  // three nearby updates: 1 ms moves of pitch and x6
+      x(2) += 1e-3 * x(3);
+      x(5) *= 1.0 + 1e-3 * small(rng);
+      const long warm_before = f.warm_solves();
+      const bool fast_ok = f.UpdateGain(x).IsUsable();
+      const bool ref_ok = r.UpdateGain(x).IsUsable();
+      ASSERT_EQ(fast_ok, ref_ok) << "at x = " << x.transpose();
+      if (!ref_ok) continue;
+      ++checked;
+      const double d = RelativeDifference(f.riccati_solution(), r.riccati_solution());
+      if (f.warm_solves() > warm_before) {
+        ++warm_checked;
+        worst = std::max(worst, d);
+        EXPECT_LE(d, kPTolerance) << "warm P at x = " << x.transpose();
+      } else {
+        EXPECT_EQ(d, 0.0) << "a fallback is the reference solve";
+      }
+    }
+  }
+  std::printf("saturated: %ld updates, %ld warm, %ld fallbacks, worst relative P difference %.3e\n",
+              checked, warm_checked, f.warm_fallbacks(), worst);
+  EXPECT_GT(checked, 400);
+  EXPECT_GT(warm_checked, 100) << "the warm path should handle most nearby saturated updates";
+}
+
+// A saturated closed-loop run (48 V, from 20 deg, dt = 1 ms): the same as the reference run, and
+// the fast path carries it.
+TEST(FastCare, SaturatedRunMatchesReference) {
+  TwrScenario s;
+  s.saturation_V = kMaxonEc60Volts;
+  CareSummary why;
+  auto fast = TwrExperiment::Build(s, &why);
+  auto ref = TwrExperiment::Build(s, &why);
+  ASSERT_TRUE(fast && ref) << why.BriefReport();
+  dynamic_cast<NfocController&>(ref->controller())
+      .set_warm_start(WarmStartOptions{.enabled = false});
+  TwrRunOptions o;
+  o.pitch_deg = 20.0;
+  o.sim.dt = 1e-3;
+  const TwrRunResult a = fast->Run(o);
+  const TwrRunResult b = ref->Run(o);
+  ASSERT_TRUE(b.stable) << b.verdict;
+  EXPECT_EQ(a.stable, b.stable);
+  ASSERT_EQ(a.sim.trajectory.x.cols(), b.sim.trajectory.x.cols());
+  const double worst =
+      (a.sim.trajectory.x.row(2) - b.sim.trajectory.x.row(2)).cwiseAbs().maxCoeff();
+  EXPECT_LE(worst, 1e-9) << "largest pitch difference [rad]";
+  const auto& f = dynamic_cast<const NfocController&>(fast->controller());
+  std::printf("saturated run: largest pitch difference %.3e rad; %ld warm, %ld fallbacks\n", worst,
+              f.warm_solves(), f.warm_fallbacks());
+  EXPECT_GT(f.warm_solves(), 9000);
 }
 
 TEST(FastCare, NoAllocationInRepeatedWarmUpdates) {

@@ -88,8 +88,9 @@ nlohmann::json ToJson(const CareSummary& s) {
   j["residual"] =
       NumberOrNull(s.relative_residual >= 0 ? std::optional(s.relative_residual) : std::nullopt);
   j["rcond"] = NumberOrNull(s.rcond >= 0 ? std::optional(s.rcond) : std::nullopt);
-  nlohmann::json eig = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < s.closed_loop_eigenvalues.size(); ++i)
+  nlohmann::json eig = nlohmann::json::array();  // empty when not computed (the warm path)
+  for (Eigen::Index i = 0;
+       i < s.closed_loop_eigenvalues.size() && s.closed_loop_eigenvalues.allFinite(); ++i)
     eig.push_back({s.closed_loop_eigenvalues(i).real(), s.closed_loop_eigenvalues(i).imag()});
   j["closed_loop_eigenvalues"] = eig;
   return j;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <utility>
 
 #include <fmt/format.h>
@@ -10,8 +11,72 @@
 #include "../riccati/care_internal.hpp"
 #include "../riccati/lapack.hpp"
 #include "nfoc/error.hpp"
+#include "nfoc/riccati/care_fixed.hpp"
 
 namespace nfoc {
+
+namespace internal {
+
+// Dynamic-size front of FixedCareSolver<N>: copies in and out (a few dozen doubles) so that the
+// controller's dynamic interface costs nothing inside the solve.
+class FastCarePath {
+ public:
+  virtual ~FastCarePath() = default;
+  virtual FixedCareStop Solve(const Eigen::MatrixXd& A, const Eigen::MatrixXd& G,
+                              const Eigen::MatrixXd& Q, Eigen::MatrixXd& P,
+                              const FixedCareOptions& options, FixedCareSummary& summary) = 0;
+  virtual void Invalidate() = 0;
+};
+
+namespace {
+
+template <int N>
+class FastCarePathN final : public FastCarePath {
+ public:
+  FixedCareStop Solve(const Eigen::MatrixXd& A, const Eigen::MatrixXd& G, const Eigen::MatrixXd& Q,
+                      Eigen::MatrixXd& P, const FixedCareOptions& options,
+                      FixedCareSummary& summary) override {
+    A_ = A;
+    G_ = G;
+    Q_ = Q;
+    P_ = P;
+    const FixedCareStop stop = solver_.Solve(A_, G_, Q_, P_, options, summary);
+    if (stop == FixedCareStop::kConverged) P = P_;
+    return stop;
+  }
+  void Invalidate() override { solver_.Invalidate(); }
+
+ private:
+  using Matrix = typename FixedCareSolver<N>::Matrix;
+  FixedCareSolver<N> solver_;
+  Matrix A_, G_, Q_, P_;
+};
+
+std::unique_ptr<FastCarePath> MakeFastCarePath(Eigen::Index n) {
+  switch (n) {
+    case 1:
+      return std::make_unique<FastCarePathN<1>>();
+    case 2:
+      return std::make_unique<FastCarePathN<2>>();
+    case 3:
+      return std::make_unique<FastCarePathN<3>>();
+    case 4:
+      return std::make_unique<FastCarePathN<4>>();
+    case 5:
+      return std::make_unique<FastCarePathN<5>>();
+    case 6:
+      return std::make_unique<FastCarePathN<6>>();
+    case 7:
+      return std::make_unique<FastCarePathN<7>>();
+    case 8:
+      return std::make_unique<FastCarePathN<8>>();
+    default:
+      return nullptr;
+  }
+}
+
+}  // namespace
+}  // namespace internal
 
 NfocController::NfocController(const SdcPlant& plant, const Eigen::MatrixXd& Q,
                                const Eigen::MatrixXd& R, CareOptions options,
@@ -23,10 +88,47 @@ NfocController::NfocController(const SdcPlant& plant, const Eigen::MatrixXd& Q,
       B_(plant.state_dim(), plant.input_dim()),
       options_(options),
       schedule_(std::move(schedule)),
-      ws_(plant.state_dim(), plant.input_dim()) {
+      ws_(plant.state_dim(), plant.input_dim()),
+      fast_(internal::MakeFastCarePath(plant.state_dim())) {
   internal::RequireSize("Q", Q_, plant.state_dim(), plant.state_dim());
   internal::RequireSize("R", R_, plant.input_dim(), plant.input_dim());
   if (std::string why; !options_.IsValid(&why)) throw InputError("CareOptions", why);
+}
+
+NfocController::~NfocController() = default;
+
+// What a warm solve reports: the residual it reached and that the closed loop is Hurwitz, shown
+// by a Lyapunov certificate rather than eigenvalues (so those are marked not computed).
+void NfocController::CertifiedSummary(double residual, int steps) {
+  summary_.status = CareStatus::kSuccess;
+  summary_.method = CareMethod::kWarmNewton;
+  summary_.message.clear();
+  summary_.relative_residual = residual;
+  summary_.rcond = -1.0;  // no U11 in this path
+  summary_.closed_loop_eigenvalues.setConstant(
+      std::complex<double>(std::numeric_limits<double>::quiet_NaN(), 0.0));
+  summary_.spectral_abscissa = std::numeric_limits<double>::quiet_NaN();
+  summary_.refinement_steps_done = steps;
+}
+
+// FixedCareSolver from the previous P. G = B R^-1 B' is formed here (R may be scheduled), on
+// workspace buffers; on false ws_.P is untouched.
+bool NfocController::TryFixedSizeUpdate() {
+  if (!B_.allFinite() || !R_.allFinite() || !internal::IsSymmetric(Q_) ||
+      !internal::IsSymmetric(R_))
+    return false;
+  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(ws_.Rchol = R_);
+  if (llt.info() != Eigen::Success || !(ws_.Rchol.diagonal().minCoeff() > 0.0)) return false;
+  ws_.Rinv_Bt = B_.transpose();
+  llt.solveInPlace(ws_.Rinv_Bt);
+  ws_.G.noalias() = B_ * ws_.Rinv_Bt;
+  const FixedCareOptions options{.residual_tolerance = warm_.residual_tolerance,
+                                 .max_steps = warm_.max_iterations};
+  FixedCareSummary s;
+  if (fast_->Solve(A_, ws_.G, Q_, ws_.P, options, s) != FixedCareStop::kConverged) return false;
+  ws_.K.noalias() = ws_.Rinv_Bt * ws_.P;
+  CertifiedSummary(s.relative_residual, s.steps);
+  return true;
 }
 
 void NfocController::set_warm_start(const WarmStartOptions& options) {
@@ -95,7 +197,7 @@ const CareSummary& NfocController::UpdateGain(const ConstVecRef& x) {
   plant_.Factorise(x, A_, B_);
   if (schedule_) schedule_(x, Q_, R_);
   if (warm_.enabled && have_previous_P_) {
-    if (TryWarmUpdate()) {
+    if (fast_ ? TryFixedSizeUpdate() : TryWarmUpdate()) {
       ++warm_solves_;
       return summary_;
     }
@@ -122,6 +224,7 @@ const CareSummary& NfocController::UpdateGain(const ConstVecRef& x) {
     }
   }
   have_previous_P_ = summary_.IsUsable();
+  if (fast_) fast_->Invalidate();  // P came from elsewhere: the factorised operator is stale
   return summary_;
 }
 

@@ -45,6 +45,8 @@ const char* ToString(CareMethod method) {
       return "hamiltonian-schur";
     case CareMethod::kSlicotSb02od:
       return "slicot-sb02od";
+    case CareMethod::kWarmNewton:
+      return "warm-newton";
   }
   return "unknown";
 }
@@ -54,6 +56,9 @@ bool CareOptions::IsValid(std::string* why) const {
     if (why) *why = m;
     return false;
   };
+  if (method != CareMethod::kHamiltonianSchur && method != CareMethod::kSlicotSb02od)
+    return fail(
+        fmt::format("method must be hamiltonian-schur or slicot-sb02od, got {}", ToString(method)));
   if (refinement_steps < 0 || refinement_steps > 20)
     return fail(fmt::format("refinement_steps must be in [0, 20], got {}", refinement_steps));
   if (max_adaptive_refinement_steps < 0 || max_adaptive_refinement_steps > 20)
@@ -76,7 +81,9 @@ std::string CareSummary::BriefReport() const {
   if (relative_residual >= 0.0) out += fmt::format(": relative residual {:.3e}", relative_residual);
   if (rcond >= 0.0) out += fmt::format(", rcond {:.3e}", rcond);
   if (status == CareStatus::kSuccess || status == CareStatus::kInaccurate)
-    out += fmt::format(", spectral abscissa {:.6g}", spectral_abscissa);
+    out += std::isfinite(spectral_abscissa)
+               ? fmt::format(", spectral abscissa {:.6g}", spectral_abscissa)
+               : std::string(", closed loop certified Hurwitz by a Lyapunov function");
   if (!message.empty()) out += ": " + message;
   return out;
 }
@@ -180,6 +187,9 @@ void SolveCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
   internal::RequireSize("B", B, n, m);
   internal::RequireSize("Q", Q, n, n);
   internal::RequireSize("R", R, m, m);
+  // An empty problem has nothing to solve, and the checks below would read an empty diagonal.
+  if (n == 0 || m == 0)
+    throw InputError(n == 0 ? "A" : "B", "the CARE needs at least one state and one input");
   if (ws.n() != n || ws.m() != m)
     throw InputError("workspace", fmt::format("sized for n={}, m={}, problem has n={}, m={}",
                                               ws.n(), ws.m(), n, m));
@@ -217,9 +227,16 @@ void SolveCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
   }
   ws.Rinv_Bt = B.transpose();
   llt.solveInPlace(ws.Rinv_Bt);
+  // Finite A, B, Q, R can still give an infinite G (R = 1e-320, or B = 1e200), and LAPACK's
+  // balancing stops the whole program on the NaNs that follow (dgebal calls XERBLA).
+  ws.G.noalias() = B * ws.Rinv_Bt;
+  if (!ws.Rinv_Bt.allFinite() || !ws.G.allFinite()) {
+    summary.status = CareStatus::kNonFiniteInput;
+    summary.message = "B R^-1 B' overflows: R is too near singular for the size of B";
+    return;
+  }
 
   if (options.method == CareMethod::kHamiltonianSchur) {
-    ws.G.noalias() = B * ws.Rinv_Bt;
     internal::SolveCareHamiltonianSchur(A, B, Q, options, ws, summary);
   } else {
     internal::SolveCareSlicot(A, B, Q, R, ws, summary);

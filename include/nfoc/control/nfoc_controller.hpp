@@ -2,6 +2,7 @@
 // Nonlinear freezing optimal control (Section 3.2, also known as SDRE): at each update, freeze
 // A(x), B(x) (and Q(x), R(x)) at the current state, solve the CARE, apply u = -R^-1 B' P x.
 #include <functional>
+#include <memory>
 #include <optional>
 
 #include <Eigen/Core>
@@ -17,16 +18,23 @@ namespace nfoc {
 using WeightSchedule = std::function<void(const ConstVecRef& x, MatRef Q, MatRef R)>;
 
 /// Warm-started gain update: consecutive updates see nearby states, so the previous P is close to
-/// the new solution and a few Newton-Kleinman steps from it replace the Hamiltonian Schur solve.
-/// Anything short of the tolerance (a non-Hurwitz A - BK, no convergence in max_iterations, a
-/// non-finite input) falls back to the reference SolveCare.
+/// the new solution and a few Newton steps from it replace the Hamiltonian Schur solve. For
+/// n <= 8 that is FixedCareSolver (stack matrices, a Lyapunov operator factorised once and reused
+/// while it contracts, a Lyapunov certificate of the closed loop); beyond, Newton-Kleinman steps
+/// on the reference workspace. Anything short of the tolerance (no certificate, no convergence in
+/// max_iterations, a non-finite input) falls back to the reference SolveCare.
 struct WarmStartOptions {
   bool enabled = true;
   /// Accept the warm P when CareRelativeResidual(P) is at or below this.
-  double residual_tolerance = 1e-11;
-  /// Newton-Kleinman steps allowed before falling back (each is one n x n Lyapunov solve).
-  int max_iterations = 3;
+  double residual_tolerance = 1e-12;
+  /// Correction steps allowed before falling back (each is one triangular solve of the packed
+  /// Lyapunov operator, or for n > 8 one Newton-Kleinman Lyapunov solve).
+  int max_iterations = 6;
 };
+
+namespace internal {
+class FastCarePath;  // the fixed-size warm path, one instantiation per n <= 8
+}
 
 class NfocController final : public Controller {
  public:
@@ -34,6 +42,7 @@ class NfocController final : public Controller {
   /// @throws InputError for wrong sizes or invalid options.
   NfocController(const SdcPlant& plant, const Eigen::MatrixXd& Q, const Eigen::MatrixXd& R,
                  CareOptions options = {}, WeightSchedule schedule = {});
+  ~NfocController() override;
 
   Eigen::Index state_dim() const override { return plant_.state_dim(); }
   Eigen::Index input_dim() const override { return plant_.input_dim(); }
@@ -81,8 +90,11 @@ class NfocController final : public Controller {
   bool have_previous_P_ = false;  // ws_.P holds the last usable solution
   long warm_solves_ = 0;
   long warm_fallbacks_ = 0;
+  std::unique_ptr<internal::FastCarePath> fast_;  // null for n > 8
 
   bool TryWarmUpdate();
+  bool TryFixedSizeUpdate();
+  void CertifiedSummary(double residual, int steps);
 };
 
 }  // namespace nfoc

@@ -30,6 +30,9 @@ const char* ToString(CareStatus status);
 enum class CareMethod {
   kHamiltonianSchur,  ///< Laub's method: ordered real Schur form of the Hamiltonian (LAPACK dgees)
   kSlicotSb02od,      ///< SLICOT SB02OD: generalised Schur of the extended pencil, with scaling
+  /// Reported by NfocController's warm path (FixedCareSolver), never a SolveCare option: Newton
+  /// from the previous P, closed loop certified by Lyapunov, eigenvalues not computed.
+  kWarmNewton,
 };
 const char* ToString(CareMethod method);
 
@@ -68,9 +71,10 @@ struct CareSummary {
   double relative_residual = -1.0;
   /// Reciprocal condition number of U11 (Hamiltonian) or SLICOT's RCOND.
   double rcond = -1.0;
-  /// Eigenvalues of A - B K (from the stable invariant subspace).
+  /// Eigenvalues of A - B K (from the stable invariant subspace). NaN when not computed (the warm
+  /// path, whose closed loop is certified Hurwitz by a Lyapunov function instead).
   Eigen::VectorXcd closed_loop_eigenvalues;
-  /// Largest real part of those: negative when the closed loop is stable.
+  /// Largest real part of those: negative when the closed loop is stable; NaN when not computed.
   double spectral_abscissa = 0.0;
   int refinement_steps_done = 0;
 

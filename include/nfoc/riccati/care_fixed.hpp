@@ -1,0 +1,103 @@
+#pragma once
+// A fixed-size, warm-started CARE solver for the NFOC inner loop: A'P + PA - PGP + Q = 0 with
+// G = B R^-1 B', from a nearby P (the previous update's), by Newton's method on the residual.
+//
+// Why it is fast: for n <= 8 every matrix lives on the stack, and the Newton (Lyapunov) operator
+// E -> Ac'E + E Ac, Ac = A - GP, is a dense n(n+1)/2 square system that is LU-factorised once and
+// then reused while it still contracts (a chord iteration): between consecutive updates the state
+// moves little, so one factorisation serves many updates and each update costs a residual and one
+// or two triangular solves. Why it is safe: a solution is accepted only when its relative residual
+// meets the tolerance and a Lyapunov certificate proves A - GP Hurwitz (P > 0 and
+// -(Ac'P + P Ac) > 0, two Cholesky factorisations); the stabilising solution is the only one with
+// that property, so an accepted P is the stabilising P to the residual's accuracy. Anything else
+// is a typed stop, and the caller falls back to the reference solver.
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/LU>
+
+namespace nfoc {
+
+/// Why FixedCareSolver::Solve stopped.
+enum class FixedCareStop {
+  kConverged,         ///< residual at or below the tolerance, closed loop certified Hurwitz
+  kNotFinite,         ///< a non-finite entry in A, G, Q or the warm start
+  kSingularOperator,  ///< the Lyapunov operator at A - GP could not be factorised
+  kNoConvergence,     ///< the residual did not reach the tolerance within max_steps
+  kNotCertified,      ///< converged, but P or -(Ac'P + P Ac) is not positive definite
+};
+const char* ToString(FixedCareStop stop);
+
+struct FixedCareOptions {
+  /// Accept P when CareRelativeResidual (the reference's definition) is at or below this.
+  double residual_tolerance = 1e-12;
+  /// Correction steps (triangular solves) allowed per Solve.
+  int max_steps = 6;
+  /// Steps taken even when the warm start already meets the tolerance: a residual of 1e-12 can
+  /// be an error of 1e-10 in P near the upright state (condition ~100), and one step removes it.
+  int min_steps = 1;
+  /// A step that shrinks the residual by less than this factor triggers a fresh factorisation
+  /// of the operator at the current P (a full Newton step next).
+  double refactor_ratio = 0.01;
+  /// Start from 2 P - P_last (the previous converged solve's warm start) when that has the
+  /// smaller residual.
+  bool extrapolate = true;
+};
+
+struct FixedCareSummary {
+  FixedCareStop stop = FixedCareStop::kNoConvergence;
+  int steps = 0;                  ///< correction steps taken
+  int factorisations = 0;         ///< of them, how many refactorised the operator
+  double relative_residual = -1;  ///< at the returned P
+};
+
+template <int N>
+class FixedCareSolver {
+  static_assert(N >= 1 && N <= 8, "FixedCareSolver is for small n; use SolveCare beyond");
+
+ public:
+  using Matrix = Eigen::Matrix<double, N, N>;
+  static constexpr int kUnknowns = N * (N + 1) / 2;
+
+  /// Solves from the P passed in (a nearby solution). On kConverged P holds the stabilising
+  /// solution; otherwise P is unspecified (scratch) and the caller must solve afresh.
+  /// Does no heap allocation.
+  FixedCareStop Solve(const Matrix& A, const Matrix& G, const Matrix& Q, Matrix& P,
+                      const FixedCareOptions& options, FixedCareSummary& summary);
+
+  /// Forget the factorised operator (e.g. after the caller replaced P from elsewhere). Solve
+  /// works either way; this only avoids one wasted chord step from a stale operator.
+  void Invalidate() { have_operator_ = false; }
+  /// Also forget the previous solution used for extrapolation (a new, unrelated sequence).
+  void Reset() { have_operator_ = have_last_ = false; }
+
+ private:
+  using OperatorMatrix = Eigen::Matrix<double, kUnknowns, kUnknowns>;
+  using Vector = Eigen::Matrix<double, kUnknowns, 1>;
+
+  // Residual A'P + PA - PGP + Q into res_, relative to the reference's denominator.
+  double Residual(const Matrix& A, const Matrix& G, const Matrix& Q, const Matrix& P);
+  void Factorise(const Matrix& Ac);
+
+  static constexpr int Index(int i, int j) {  // packed upper triangle, column by column
+    return i <= j ? j * (j + 1) / 2 + i : i * (i + 1) / 2 + j;
+  }
+
+  Matrix res_, AtP_, GP_, PGP_, Ac_, Pprev_, entry_, last_, saved_res_, saved_pgp_;
+  OperatorMatrix L_;
+  Eigen::PartialPivLU<OperatorMatrix> lu_;
+  Eigen::LLT<Matrix> llt_;
+  Vector rhs_;
+  bool have_operator_ = false;
+  bool have_last_ = false;  // last_ holds the warm start of the last converged solve
+};
+
+extern template class FixedCareSolver<1>;
+extern template class FixedCareSolver<2>;
+extern template class FixedCareSolver<3>;
+extern template class FixedCareSolver<4>;
+extern template class FixedCareSolver<5>;
+extern template class FixedCareSolver<6>;
+extern template class FixedCareSolver<7>;
+extern template class FixedCareSolver<8>;
+
+}  // namespace nfoc
