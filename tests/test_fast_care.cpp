@@ -11,6 +11,8 @@
 #include <cmath>
 #include <cstdlib>
 #include <random>
+#include <stdexcept>
+#include <tuple>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -22,6 +24,7 @@
 #include "nfoc/experiments/twr_scenario.hpp"
 #include "nfoc/model/parameters.hpp"
 #include "nfoc/model/twr_model.hpp"
+#include "nfoc/sim/simulate.hpp"
 #include "nfoc/sim/twr_run.hpp"
 
 #include "alloc_counter.hpp"
@@ -294,6 +297,45 @@ TEST(FastCare, NoAllocationInRepeatedWarmUpdates) {
   EXPECT_EQ(failures, 0);
   EXPECT_EQ(g_allocations.load(), 0) << "heap allocations in " << kUpdates - 1 << " updates";
   EXPECT_EQ(c.warm_solves() - warm_before, kUpdates - 1) << "every update should be warm";
+}
+
+// The whole control-loop iteration (the control update, the RK4 step, the divergence checks,
+// the trajectory write) allocates nothing: a run of 2000 steps makes exactly as many heap
+// allocations as a run of 1000 (the trajectory is sized once, up front). Each run gets a fresh
+// controller built before counting starts.
+long AllocationsOfRun(const TwrScenario& scenario, double pitch_deg, double duration) {
+  CareSummary why;
+  auto e = TwrExperiment::Build(scenario, &why);
+  if (!e) throw std::runtime_error(why.BriefReport());
+  Eigen::VectorXd x0 = Eigen::VectorXd::Zero(e->plant().state_dim());
+  x0(2) = pitch_deg * kDegToRad;
+  SimulationOptions o;
+  o.dt = 1e-3;
+  o.duration = duration;
+  g_allocations = 0;
+  g_count_allocations = true;
+  const SimulationResult r = Simulate(e->plant(), e->controller(), x0, o);
+  g_count_allocations = false;
+  if (r.status != RunStatus::kCompleted) throw std::runtime_error(r.reason);
+  return g_allocations.load();
+}
+
+TEST(FastCare, NoAllocationPerSimulationStep) {
+  if (!kAllocationCounterWorks)
+    GTEST_SKIP() << "malloc interposition is off under AddressSanitizer";
+  ASSERT_TRUE(CounterSeesAnOrdinaryAllocation()) << "the malloc interposition does not work";
+  TwrScenario loc, nfoc, saturated;
+  loc.controller = ControllerKind::kLoc;
+  saturated.saturation_V = kMaxonEc60Volts;
+  for (const auto& [name, scenario, pitch] :
+       {std::tuple{"loc", loc, 30.0}, {"nfoc", nfoc, 60.0}, {"nfoc 48 V", saturated, 20.0}}) {
+    const long short_run = AllocationsOfRun(scenario, pitch, 1.0);
+    const long long_run = AllocationsOfRun(scenario, pitch, 2.0);
+    EXPECT_EQ(long_run, short_run)
+        << name << ": 1000 more steps allocated " << long_run - short_run << " more times";
+    EXPECT_GT(short_run, 0) << name << ": sizing the trajectory allocates, and the counter sees it";
+    EXPECT_LT(short_run, 100) << name << ": the setup itself should be a handful of allocations";
+  }
 }
 
 }  // namespace

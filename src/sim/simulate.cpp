@@ -103,6 +103,8 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
   Eigen::Index k = 0;
   tr.t(0) = 0.0;
   tr.x.col(0) = x;
+  // Trims the trajectory to the samples recorded. Callers then `return r;`, which moves the
+  // (possibly 1e8-sample) trajectory; a lambda returning r would copy it.
   auto finish = [&](Eigen::Index last) {
     tr.t.conservativeResize(last + 1);
     tr.x.conservativeResize(n, last + 1);
@@ -111,9 +113,11 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
       plant.PhysicalInput(tr.x.col(k), tr.u.col(k), tr.v.col(k));
     tr.v.conservativeResize(mv, last + 1);
     r.stop_time = tr.t(last);
-    return r;
   };
-  if (!CheckState(options, x, r)) return finish(0);
+  if (!CheckState(options, x, r)) {
+    finish(0);
+    return r;
+  }
 
   if (options.integrator == Integrator::kRk4) {
     const double h = options.dt;
@@ -121,13 +125,15 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
     for (k = 0; k < steps; ++k) {
       if (!controller.Compute(x, u)) {
         ControlFailed(controller, r);
-        return finish(k);
+        finish(k);
+        return r;
       }
       ++r.control_updates;
       if (!u.allFinite()) {
         r.status = RunStatus::kNonFinite;
         r.reason = "the control became non-finite";
-        return finish(k);
+        finish(k);
+        return r;
       }
       tr.u.col(k) = u;
       plant.Dynamics(x, u, k1);
@@ -140,11 +146,15 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
       x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
       tr.t(k + 1) = static_cast<double>(k + 1) * h;
       tr.x.col(k + 1) = x;
-      if (!CheckState(options, x, r)) return finish(k + 1);
+      if (!CheckState(options, x, r)) {
+        finish(k + 1);
+        return r;
+      }
     }
     tr.u.col(steps) = tr.u.col(steps > 0 ? steps - 1 : 0);
     if (controller.Compute(x, u) && u.allFinite()) tr.u.col(steps) = u;
-    return finish(steps);
+    finish(steps);
+    return r;
   }
 
   // Adaptive: continuous feedback, the law evaluated at every stage.
@@ -184,13 +194,16 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
       r.status = RunStatus::kNonFinite;
       r.reason = "the state became non-finite";
     }
-    return finish(std::max<Eigen::Index>(recorded, 0));
+    finish(std::max<Eigen::Index>(recorded, 0));
+    return r;
   } catch (const odeint::step_adjustment_error& e) {
     r.status = RunStatus::kDiverged;
     r.reason = fmt::format("adaptive integrator could not meet its tolerance: {}", e.what());
-    return finish(std::max<Eigen::Index>(recorded, 0));
+    finish(std::max<Eigen::Index>(recorded, 0));
+    return r;
   }
-  return finish(std::max<Eigen::Index>(recorded, 0));
+  finish(std::max<Eigen::Index>(recorded, 0));
+  return r;
 }
 
 }  // namespace nfoc
