@@ -42,6 +42,20 @@ add_executable(nfoc_cli ${NFOC_CLI_SOURCES})
 set_target_properties(nfoc_cli PROPERTIES OUTPUT_NAME nfoc)
 target_compile_options(nfoc_cli PRIVATE ${NFOC_WARNINGS})
 target_link_libraries(nfoc_cli PRIVATE nfoc CLI11::CLI11)
+# Optional: sweeps split across the ranks of an MPI job (`mpirun -n K nfoc basin ...`). Without
+# MPI the tool builds and runs as one process.
+option(NFOC_WITH_MPI "Use MPI for the sweep commands when it is installed" ON)
+if(NFOC_WITH_MPI)
+  find_package(MPI COMPONENTS CXX QUIET)
+endif()
+if(MPI_CXX_FOUND)
+  target_link_libraries(nfoc_cli PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(nfoc_cli PRIVATE NFOC_HAVE_MPI=1)
+  message(STATUS "nfoc: MPI found (${MPIEXEC_EXECUTABLE}): sweeps can run under mpirun")
+else()
+  message(STATUS "nfoc: no MPI; sweeps run in one process")
+endif()
+
 
 if(NFOC_BUILD_TESTS)
   enable_testing()

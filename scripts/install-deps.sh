@@ -4,7 +4,8 @@ set -euo pipefail
 pkgs=(g++ cmake make pkg-config
       libeigen3-dev liblapack-dev libblas-dev libslicot-dev
       libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev libboost-dev
-      googletest libgtest-dev libbenchmark-dev gnuplot-nox)
+      googletest libgtest-dev libbenchmark-dev gnuplot-nox
+      libopenmpi-dev openmpi-bin)  # optional for the build, needed for the 2-rank basin test
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

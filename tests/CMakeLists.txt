@@ -14,3 +14,11 @@ foreach(src ${NFOC_TEST_SOURCES})
   add_dependencies(${name} nfoc_cli)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
+
+# The MPI split of `nfoc basin` against the single-process map (only when built with MPI).
+if(MPI_CXX_FOUND)
+  add_test(NAME basin_mpi_two_ranks
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/basin_mpi.sh $<TARGET_FILE:nfoc_cli>
+                   ${MPIEXEC_EXECUTABLE})
+  set_tests_properties(basin_mpi_two_ranks PROPERTIES TIMEOUT 300)
+endif()

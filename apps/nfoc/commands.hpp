@@ -16,5 +16,6 @@ Command AddRange(CLI::App& app);
 Command AddCtrb(CLI::App& app);
 Command AddReproduce(CLI::App& app);
 Command AddMontecarlo(CLI::App& app);
+Command AddBasin(CLI::App& app);
 
 }  // namespace nfoc::cli

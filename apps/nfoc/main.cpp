@@ -45,6 +45,7 @@ int main(int argc, char** argv) {
   add(AddCtrb(app));
   add(AddReproduce(app));
   add(AddMontecarlo(app));
+  add(AddBasin(app));
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

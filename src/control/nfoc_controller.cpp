@@ -17,42 +17,73 @@ namespace nfoc {
 
 namespace internal {
 
-// Dynamic-size front of FixedCareSolver<N>: copies in and out (a few dozen doubles) so that the
-// controller's dynamic interface costs nothing inside the solve.
+// Dynamic-size front of FixedCareSolver<N>: copies in and out (a few dozen doubles), and forms
+// G = B R^-1 B' and K = R^-1 B' P in stack matrices, so the controller's dynamic interface costs
+// nothing inside the update. R^-1 is kept while R stays the same (it is constant unless a weight
+// schedule changes it).
 class FastCarePath {
  public:
   virtual ~FastCarePath() = default;
-  virtual FixedCareStop Solve(const Eigen::MatrixXd& A, const Eigen::MatrixXd& G,
-                              const Eigen::MatrixXd& Q, Eigen::MatrixXd& P,
+  /// On kConverged P and K hold the solution; otherwise both are untouched.
+  virtual FixedCareStop Solve(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
+                              const Eigen::MatrixXd& Q, const Eigen::MatrixXd& R,
+                              Eigen::MatrixXd& P, Eigen::MatrixXd& K,
                               const FixedCareOptions& options, FixedCareSummary& summary) = 0;
   virtual void Invalidate() = 0;
+  virtual void Reset() = 0;
 };
 
 namespace {
 
+constexpr int kMaxFastInputs = 8;
+
 template <int N>
 class FastCarePathN final : public FastCarePath {
  public:
-  FixedCareStop Solve(const Eigen::MatrixXd& A, const Eigen::MatrixXd& G, const Eigen::MatrixXd& Q,
-                      Eigen::MatrixXd& P, const FixedCareOptions& options,
-                      FixedCareSummary& summary) override {
+  FixedCareStop Solve(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::MatrixXd& Q,
+                      const Eigen::MatrixXd& R, Eigen::MatrixXd& P, Eigen::MatrixXd& K,
+                      const FixedCareOptions& options, FixedCareSummary& summary) override {
+    if (R.rows() != Rkept_.rows() || R != Rkept_) {
+      Rkept_ = R;
+      Eigen::LLT<InputMatrix> llt(Rkept_);
+      if (llt.info() != Eigen::Success) {
+        Rkept_.resize(0, 0);  // not kept: the next update tries again
+        return summary.stop = FixedCareStop::kNotFinite;
+      }
+      Rinv_ = llt.solve(InputMatrix::Identity(R.rows(), R.rows()));
+    }
+    B_ = B;
+    Rinv_Bt_.noalias() = Rinv_ * B_.transpose();
+    G_.noalias() = B_ * Rinv_Bt_;
     A_ = A;
-    G_ = G;
     Q_ = Q;
     P_ = P;
     const FixedCareStop stop = solver_.Solve(A_, G_, Q_, P_, options, summary);
-    if (stop == FixedCareStop::kConverged) P = P_;
+    if (stop == FixedCareStop::kConverged) {
+      P = P_;
+      K.noalias() = Rinv_Bt_ * P_;
+    }
     return stop;
   }
   void Invalidate() override { solver_.Invalidate(); }
+  void Reset() override { solver_.Reset(); }
 
  private:
   using Matrix = typename FixedCareSolver<N>::Matrix;
+  using InputMatrix =
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxFastInputs, kMaxFastInputs>;
   FixedCareSolver<N> solver_;
   Matrix A_, G_, Q_, P_;
+  // A one-row matrix must be row-major in Eigen.
+  Eigen::Matrix<double, N, Eigen::Dynamic, N == 1 ? Eigen::RowMajor : Eigen::ColMajor, N,
+                kMaxFastInputs>
+      B_;
+  Eigen::Matrix<double, Eigen::Dynamic, N, 0, kMaxFastInputs, N> Rinv_Bt_;
+  InputMatrix Rkept_, Rinv_;
 };
 
-std::unique_ptr<FastCarePath> MakeFastCarePath(Eigen::Index n) {
+std::unique_ptr<FastCarePath> MakeFastCarePath(Eigen::Index n, Eigen::Index m) {
+  if (m > kMaxFastInputs) return nullptr;
   switch (n) {
     case 1:
       return std::make_unique<FastCarePathN<1>>();
@@ -89,7 +120,7 @@ NfocController::NfocController(const SdcPlant& plant, const Eigen::MatrixXd& Q,
       options_(options),
       schedule_(std::move(schedule)),
       ws_(plant.state_dim(), plant.input_dim()),
-      fast_(internal::MakeFastCarePath(plant.state_dim())) {
+      fast_(internal::MakeFastCarePath(plant.state_dim(), plant.input_dim())) {
   internal::RequireSize("Q", Q_, plant.state_dim(), plant.state_dim());
   internal::RequireSize("R", R_, plant.input_dim(), plant.input_dim());
   if (std::string why; !options_.IsValid(&why)) throw InputError("CareOptions", why);
@@ -111,22 +142,16 @@ void NfocController::CertifiedSummary(double residual, int steps) {
   summary_.refinement_steps_done = steps;
 }
 
-// FixedCareSolver from the previous P. G = B R^-1 B' is formed here (R may be scheduled), on
-// workspace buffers; on false ws_.P is untouched.
+// FixedCareSolver from the previous P; on false ws_.P and ws_.K are untouched.
 bool NfocController::TryFixedSizeUpdate() {
   if (!B_.allFinite() || !R_.allFinite() || !internal::IsSymmetric(Q_) ||
       !internal::IsSymmetric(R_))
     return false;
-  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(ws_.Rchol = R_);
-  if (llt.info() != Eigen::Success || !(ws_.Rchol.diagonal().minCoeff() > 0.0)) return false;
-  ws_.Rinv_Bt = B_.transpose();
-  llt.solveInPlace(ws_.Rinv_Bt);
-  ws_.G.noalias() = B_ * ws_.Rinv_Bt;
   const FixedCareOptions options{.residual_tolerance = warm_.residual_tolerance,
                                  .max_steps = warm_.max_iterations};
   FixedCareSummary s;
-  if (fast_->Solve(A_, ws_.G, Q_, ws_.P, options, s) != FixedCareStop::kConverged) return false;
-  ws_.K.noalias() = ws_.Rinv_Bt * ws_.P;
+  if (fast_->Solve(A_, B_, Q_, R_, ws_.P, ws_.K, options, s) != FixedCareStop::kConverged)
+    return false;
   CertifiedSummary(s.relative_residual, s.steps);
   return true;
 }
@@ -226,6 +251,11 @@ const CareSummary& NfocController::UpdateGain(const ConstVecRef& x) {
   have_previous_P_ = summary_.IsUsable();
   if (fast_) fast_->Invalidate();  // P came from elsewhere: the factorised operator is stale
   return summary_;
+}
+
+void NfocController::Reset() {
+  have_previous_P_ = false;
+  if (fast_) fast_->Reset();
 }
 
 bool NfocController::Compute(const ConstVecRef& x, VecRef u) {

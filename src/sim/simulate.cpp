@@ -90,6 +90,7 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
   if (controller.state_dim() != n || controller.input_dim() != m)
     throw InputError("controller", "dimensions do not match the plant");
 
+  controller.Reset();  // a run depends on its own inputs, not on what this controller ran before
   const auto steps = static_cast<Eigen::Index>(std::llround(options.duration / options.dt));
   SimulationResult r;
   Trajectory& tr = r.trajectory;

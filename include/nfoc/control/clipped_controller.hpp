@@ -14,6 +14,7 @@ class ClippedController final : public Controller {
   Eigen::Index input_dim() const override { return inner_->input_dim(); }
   std::string name() const override { return inner_->name() + "+clip"; }
   bool Compute(const ConstVecRef& x, VecRef u) override;
+  void Reset() override { inner_->Reset(); }
   const Eigen::MatrixXd& gain() const override { return inner_->gain(); }
   const CareSummary& last_summary() const override { return inner_->last_summary(); }
   double limit() const { return limit_; }

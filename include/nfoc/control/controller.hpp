@@ -21,6 +21,11 @@ class Controller {
   /// frozen Riccati equation had no usable solution); last_summary() then says why.
   virtual bool Compute(const ConstVecRef& x, VecRef u) = 0;
 
+  /// Forgets whatever one Compute() carries to the next (NFOC's warm start), so the next run
+  /// depends on its own inputs only, whatever ran before on this controller. Simulate calls it
+  /// first. Wrappers forward it.
+  virtual void Reset() {}
+
   /// The gain used by the last Compute() (for LOC, the fixed gain).
   virtual const Eigen::MatrixXd& gain() const = 0;
   /// The Riccati summary behind gain(): per update for NFOC, the design solve for LOC.

@@ -48,6 +48,8 @@ class NfocController final : public Controller {
   Eigen::Index input_dim() const override { return plant_.input_dim(); }
   std::string name() const override { return "nfoc"; }
   bool Compute(const ConstVecRef& x, VecRef u) override;
+  /// The next update solves from scratch (the reference path), as the first one did.
+  void Reset() override;
   const Eigen::MatrixXd& gain() const override { return ws_.K; }
   const CareSummary& last_summary() const override { return summary_; }
 
@@ -90,7 +92,7 @@ class NfocController final : public Controller {
   bool have_previous_P_ = false;  // ws_.P holds the last usable solution
   long warm_solves_ = 0;
   long warm_fallbacks_ = 0;
-  std::unique_ptr<internal::FastCarePath> fast_;  // null for n > 8
+  std::unique_ptr<internal::FastCarePath> fast_;  // null for n > 8 or m > 8
 
   bool TryWarmUpdate();
   bool TryFixedSizeUpdate();

@@ -1,0 +1,79 @@
+#pragma once
+// Region of attraction as a map: one closed-loop run per initial (pitch, pitch rate) on a grid,
+// each judged by the stability criterion. The paper's single-angle ranges are the map's row at
+// zero pitch rate.
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "nfoc/analysis/controllability_map.hpp"  // GridAxis, ParseGridAxis
+#include "nfoc/experiments/parallel.hpp"
+#include "nfoc/experiments/twr_scenario.hpp"
+#include "nfoc/sim/simulate.hpp"
+#include "nfoc/sim/twr_run.hpp"
+
+namespace nfoc {
+
+struct BasinOptions {
+  TwrScenario scenario;
+  GridAxis pitch_deg = GridAxis::Linear(-90.0, 90.0, 61);           ///< linear spacing only
+  GridAxis pitch_rate_deg_s = GridAxis::Linear(-600.0, 600.0, 61);  ///< linear spacing only
+  TwrRunOptions run;  ///< pitch and pitch rate are set per cell; dt, duration, criterion used
+  ParallelOptions parallel;
+
+  /// @throws InputError naming the field.
+  void Validate() const;
+};
+
+/// One run. Cells are stored pitch-fastest: index = rate_index * pitch.count + pitch_index.
+struct BasinCell {
+  bool stable = false;
+  RunStatus status = RunStatus::kCompleted;
+  double stop_time_s = 0.0;
+  /// Last time |psi| was at or above the criterion's final-pitch band, plus one step: when the
+  /// pitch entered the band for good. Only for stable runs.
+  std::optional<double> settle_time_s;
+  long fallbacks = 0;  ///< NFOC updates where the warm path fell back to the reference solve
+};
+
+struct BasinMap {
+  BasinOptions options;
+  std::vector<double> pitch_values, rate_values;  ///< the axes' grid values
+  std::vector<BasinCell> cells;
+
+  std::size_t size() const { return cells.size(); }
+  double PitchDeg(std::size_t cell) const;
+  double PitchRateDegS(std::size_t cell) const;
+  std::size_t StableCount() const;
+};
+
+/// The cell indices a share of the grid owns: every `shares`-th cell from `share` (striding
+/// spreads the expensive stable middle of the map evenly over the shares).
+std::vector<std::size_t> BasinShare(std::size_t cells, int share, int shares);
+
+/// Runs the cells listed (all when @p only is empty) on every core; the rest stay default. Each
+/// run starts from a freshly reset controller, so a cell's result does not depend on the thread,
+/// the share, or the order.
+/// @throws InputError for invalid options or a design with no stabilising controller.
+BasinMap MapBasin(const BasinOptions& options, const std::vector<std::size_t>& only = {});
+
+/// Runs one cell (what MapBasin does per index), on @p experiment.
+BasinCell RunBasinCell(TwrExperiment& experiment, const BasinOptions& options, double pitch_deg,
+                       double pitch_rate_deg_s);
+
+/// The CSV: a header, then one row per cell in index order, numbers at full precision, so two
+/// maps are equal exactly when their CSVs are byte-identical.
+std::string BasinCsv(const BasinMap& map);
+
+/// The paper's single-angle range for this scenario (deg), if it states one: NFOC 87.2 and LOC
+/// 65.7 unsaturated; at 48 V NFOC 88.0, LOC 56.3.
+std::optional<double> PaperRangeDeg(const TwrScenario& scenario);
+
+/// Writes basin.csv, basin_grid.dat and the figure basin.png / basin.svg into @p dir. Returns
+/// the figure's problem, if any (the data is written regardless).
+/// @throws InputError("out", ...) when the directory cannot be created or written.
+std::string WriteBasin(const BasinMap& map, const std::string& dir);
+
+}  // namespace nfoc

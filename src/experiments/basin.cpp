@@ -1,0 +1,188 @@
+#include "nfoc/experiments/basin.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <system_error>
+
+#include <fmt/format.h>
+
+#include "nfoc/control/nfoc_controller.hpp"
+#include "nfoc/error.hpp"
+#include "nfoc/io/csv.hpp"
+#include "nfoc/io/gnuplot.hpp"
+#include "nfoc/model/parameters.hpp"
+#include "nfoc/model/saturation.hpp"
+
+namespace nfoc {
+
+namespace fs = std::filesystem;
+
+void BasinOptions::Validate() const {
+  scenario.Validate();
+  pitch_deg.Validate("pitch-range");
+  pitch_rate_deg_s.Validate("pitch-rate-range");
+  if (pitch_deg.spacing != GridAxis::Spacing::kLinear ||
+      pitch_rate_deg_s.spacing != GridAxis::Spacing::kLinear)
+    throw InputError("pitch-range", "basin grids are linear");
+  if (pitch_deg.lo < -180.0 || pitch_deg.hi > 180.0)
+    throw InputError("pitch-range", "must lie within [-180, 180] deg");
+  if (pitch_deg.count * pitch_rate_deg_s.count > 4000000)
+    throw InputError("pitch-range", "the grid may have at most 4e6 cells");
+  run.sim.Validate();
+  run.criterion.Validate();
+}
+
+double BasinMap::PitchDeg(std::size_t cell) const {
+  return pitch_values[cell % pitch_values.size()];
+}
+
+double BasinMap::PitchRateDegS(std::size_t cell) const {
+  return rate_values[cell / pitch_values.size()];
+}
+
+std::size_t BasinMap::StableCount() const {
+  std::size_t n = 0;
+  for (const BasinCell& c : cells) n += c.stable ? 1 : 0;
+  return n;
+}
+
+std::vector<std::size_t> BasinShare(std::size_t cells, int share, int shares) {
+  if (shares < 1 || share < 0 || share >= shares)
+    throw InputError("share",
+                     fmt::format("expected 0 <= share < shares, got {} of {}", share, shares));
+  std::vector<std::size_t> out;
+  for (std::size_t i = static_cast<std::size_t>(share); i < cells;
+       i += static_cast<std::size_t>(shares))
+    out.push_back(i);
+  return out;
+}
+
+BasinCell RunBasinCell(TwrExperiment& experiment, const BasinOptions& options, double pitch_deg,
+                       double pitch_rate_deg_s) {
+  TwrRunOptions run = options.run;
+  run.pitch_deg = pitch_deg;
+  run.pitch_rate_deg_s = pitch_rate_deg_s;
+  auto* nfoc = dynamic_cast<NfocController*>(&experiment.controller());
+  const long fallbacks_before = nfoc ? nfoc->warm_fallbacks() : 0;
+  const TwrRunResult r = experiment.Run(run);
+  BasinCell c;
+  c.stable = r.stable;
+  c.status = r.sim.status;
+  c.stop_time_s = r.sim.stop_time;
+  c.fallbacks = nfoc ? nfoc->warm_fallbacks() - fallbacks_before : 0;
+  if (r.stable) {
+    const Trajectory& tr = r.sim.trajectory;
+    const double band = run.criterion.final_pitch_deg * kDegToRad;
+    Eigen::Index last = -1;
+    for (Eigen::Index k = tr.size() - 1; k >= 0; --k)
+      if (std::abs(tr.x(2, k)) >= band) {
+        last = k;
+        break;
+      }
+    c.settle_time_s = last < 0 ? 0.0 : tr.t(std::min<Eigen::Index>(last + 1, tr.size() - 1));
+  }
+  return c;
+}
+
+BasinMap MapBasin(const BasinOptions& options, const std::vector<std::size_t>& only) {
+  options.Validate();
+  BasinMap map;
+  map.options = options;
+  map.pitch_values = options.pitch_deg.Values();
+  map.rate_values = options.pitch_rate_deg_s.Values();
+  const std::size_t total = options.pitch_deg.count * options.pitch_rate_deg_s.count;
+  map.cells.assign(total, BasinCell{});
+  std::vector<std::size_t> all;
+  if (only.empty()) {
+    all.resize(total);
+    for (std::size_t i = 0; i < total; ++i) all[i] = i;
+  }
+  const std::vector<std::size_t>& todo = only.empty() ? all : only;
+  for (std::size_t i : todo)
+    if (i >= total) throw InputError("cells", fmt::format("cell {} is outside the grid", i));
+
+  // One experiment per worker; Simulate resets the controller at the start of every run.
+  std::vector<std::unique_ptr<TwrExperiment>> pool(WorkerCount(options.parallel));
+  CareSummary why;
+  pool[0] = TwrExperiment::Build(options.scenario, &why);
+  if (!pool[0]) throw InputError("design", "no stabilising controller: " + why.BriefReport());
+  ParallelFor(
+      todo.size(),
+      [&](std::size_t k, unsigned worker) {
+        auto& e = pool[worker];
+        if (!e) e = TwrExperiment::Build(options.scenario, nullptr);
+        const std::size_t i = todo[k];
+        map.cells[i] = RunBasinCell(*e, options, map.PitchDeg(i), map.PitchRateDegS(i));
+      },
+      options.parallel);
+  return map;
+}
+
+std::string BasinCsv(const BasinMap& map) {
+  std::string out =
+      "pitch_deg,pitch_rate_deg_s,stable,status,stop_time_s,settle_time_s,fallbacks\n";
+  for (std::size_t i = 0; i < map.size(); ++i) {
+    const BasinCell& c = map.cells[i];
+    out += fmt::format("{},{},{},{},{},{},{}\n", map.PitchDeg(i), map.PitchRateDegS(i),
+                       c.stable ? 1 : 0, ToString(c.status), c.stop_time_s,
+                       c.settle_time_s ? fmt::format("{}", *c.settle_time_s) : std::string(),
+                       c.fallbacks);
+  }
+  return out;
+}
+
+std::optional<double> PaperRangeDeg(const TwrScenario& s) {
+  if (s.plant) return std::nullopt;  // the paper's ranges are for the nominal robot
+  const bool nfoc = s.controller == ControllerKind::kNfoc;
+  if (!s.saturation_V) return nfoc ? 87.2 : 65.7;
+  if (*s.saturation_V == kMaxonEc60Volts) return nfoc ? 88.0 : 56.3;
+  return std::nullopt;
+}
+
+std::string WriteBasin(const BasinMap& map, const std::string& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw InputError("out", fmt::format("cannot create '{}': {}", dir, ec.message()));
+  WriteFileAtomically((fs::path(dir) / "basin.csv").string(), BasinCsv(map), "out");
+
+  // gnuplot's image format: scanlines along pitch, a blank line between pitch-rate rows.
+  // Value: settle time for a stable run, -1 for an unstable one (drawn in grey).
+  const BasinOptions& o = map.options;
+  std::string grid;
+  for (std::size_t j = 0; j < o.pitch_rate_deg_s.count; ++j) {
+    for (std::size_t i = 0; i < o.pitch_deg.count; ++i) {
+      const BasinCell& c = map.cells[j * o.pitch_deg.count + i];
+      grid += fmt::format("{:.10g} {:.10g} {:.6g}\n", map.pitch_values[i], map.rate_values[j],
+                          c.stable && c.settle_time_s ? *c.settle_time_s : -1.0);
+    }
+    grid += "\n";
+  }
+  WriteFileAtomically((fs::path(dir) / "basin_grid.dat").string(), grid, "out");
+
+  const double tmax = o.run.sim.duration;
+  std::string marks;
+  if (const auto range = PaperRangeDeg(o.scenario))
+    marks = fmt::format(
+        "set arrow from {0},graph 0 to {0},graph 1 nohead dt 2 lw 2 lc rgb 'black' front\n"
+        "set arrow from -{0},graph 0 to -{0},graph 1 nohead dt 2 lw 2 lc rgb 'black' front\n"
+        "set label 'paper: +-{0:g} deg at zero rate' at {0},graph 1.02 center front\n",
+        *range);
+  const std::string body = fmt::format(
+      "set title {} noenhanced\n"
+      "set xlabel 'initial pitch x3 [deg]'\nset ylabel 'initial pitch rate x4 [deg/s]'\n"
+      "set xrange [{}:{}]\nset yrange [{}:{}]\n"
+      "set cblabel 'time to settle within {:g} deg [s] (grey: not stabilised)'\n"
+      "set cbrange [-1:{}]\n"
+      "set palette defined (-1 '#bbbbbb', -0.001 '#bbbbbb', 0 '#0d0887', {} '#f0f921')\n"
+      "{}plot 'basin_grid.dat' using 1:2:3 with image notitle\n",
+      GnuplotQuote(fmt::format("region of attraction: {}, dt {:g} s, {:g} s runs, {} of {} stable",
+                               o.scenario.Describe(), o.run.sim.dt, tmax, map.StableCount(),
+                               map.size())),
+      o.pitch_deg.lo, o.pitch_deg.hi, o.pitch_rate_deg_s.lo, o.pitch_rate_deg_s.hi,
+      o.run.criterion.final_pitch_deg, tmax, tmax, marks);
+  const GnuplotResult g = RenderGnuplot(body, (fs::path(dir) / "basin").string());
+  return g.ok() ? std::string() : g.message;
+}
+
+}  // namespace nfoc
