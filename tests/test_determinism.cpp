@@ -64,6 +64,19 @@ TEST_F(Determinism, RangeAnswerDoesNotDependOnTheThreadCount) {
   EXPECT_EQ(one, two);
 }
 
+// NFOC carries a warm start from update to update; a worker reusing its controller for the next
+// probe must not carry it into that run (Simulate resets the controller), or the answer would
+// depend on which worker ran what.
+TEST_F(Determinism, NfocRangeAnswerDoesNotDependOnTheThreadCount) {
+  const std::string args =
+      "range --controller nfoc --dt 1e-3 --duration 3 --lo 80 --hi 90 --scan-step 2.5 "
+      "--resolution 0.1 --json --threads ";
+  const std::string one = Stdout(args + "1", "one.json");
+  const std::string two = Stdout(args + "2", "two.json");
+  ASSERT_NE(one.find("last_stable_deg"), std::string::npos);
+  EXPECT_EQ(one, two);
+}
+
 TEST_F(Determinism, ControllabilityMapCsvDoesNotDependOnTheThreadCount) {
   const fs::path a = dir_ / "a", b = dir_ / "b";
   const std::string grid = "ctrb --x3-range -90:90:19 --x4-range -30000:30000:21 --no-plot --out ";
