@@ -25,6 +25,8 @@
 #include "nfoc/experiments/range_search.hpp"
 #include "nfoc/experiments/twr_scenario.hpp"
 
+#include "alloc_counter.hpp"
+
 namespace nfoc {
 namespace {
 
@@ -190,10 +192,15 @@ TEST(MeasuredController, NoiseOnPitchAndRateOnlyWithTheStatedStdAndReproducible)
   }
   // The same seed replays the same noise.
   const std::vector<Eigen::VectorXd> first(inner.seen.begin(), inner.seen.begin() + 50);
-  c.Reset(99);
-  for (int j = 0; j < 50; ++j) {
-    ASSERT_TRUE(c.Compute(x, u));
-    ASSERT_EQ(inner.seen.back(), first[j]) << j;
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pass == 0)
+      c.Reset(99);
+    else
+      c.Reset();  // the last seed again
+    for (int j = 0; j < 50; ++j) {
+      ASSERT_TRUE(c.Compute(x, u));
+      ASSERT_EQ(inner.seen.back(), first[j]) << "pass " << pass << ", step " << j;
+    }
   }
 }
 
@@ -216,6 +223,31 @@ TEST(MeasuredController, InTheClosedLoopTheAppliedControlIsTheGainOnTheStateKSte
     const Eigen::VectorXd expect = -K * tr.x.col(std::max<Eigen::Index>(0, j - k));
     ASSERT_LT((tr.u.col(j) - expect).norm(), 1e-12 * (1 + expect.norm())) << j;
   }
+}
+
+TEST(MeasuredController, ComputeAllocatesNothing) {
+  if (!kAllocationCounterWorks)
+    GTEST_SKIP() << "malloc interposition is off under AddressSanitizer";
+  ASSERT_TRUE(CounterSeesAnOrdinaryAllocation()) << "the malloc interposition does not work";
+  const TwrModel model(Ev3Spec().Resolve());
+  const ControllerDesign d = DesignTwrController(ControllerKind::kLoc, model, TwrWeights{});
+  ASSERT_TRUE(d.controller);
+  MeasurementOptions m;
+  m.delay_steps = 7;
+  m.pitch_noise_deg = 0.1;
+  m.pitch_rate_noise_deg_s = 1;
+  MeasuredController c(*d.controller, m, 5);
+  Eigen::VectorXd x = Eigen::VectorXd::Constant(5, 0.1), u(2);
+  g_allocations = 0;
+  g_count_allocations = true;
+  bool ok = true;
+  for (int j = 0; j < 200; ++j) {
+    ok = c.Compute(x, u) && ok;
+    if (j == 100) c.Reset(6);
+  }
+  g_count_allocations = false;
+  EXPECT_TRUE(ok);
+  EXPECT_EQ(g_allocations.load(), 0) << "heap allocations in 200 updates";
 }
 
 // --- the experiment -------------------------------------------------------------------------

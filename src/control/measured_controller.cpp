@@ -49,9 +49,19 @@ void MeasurementOptions::Validate() const {
   if (delay_steps > 1000000) throw InputError("delay_steps", "must be at most 1e6 steps");
 }
 
+namespace {
+
+// Controller::Reset() (forget the warm start) where the interface has it.
+template <class C>
+void ResetInner(C& c) {
+  if constexpr (requires { c.Reset(); }) c.Reset();
+}
+
+}  // namespace
+
 MeasuredController::MeasuredController(Controller& inner, const MeasurementOptions& options,
                                        std::uint64_t noise_seed)
-    : inner_(inner), options_(options), rng_(noise_seed) {
+    : inner_(inner), options_(options), seed_(noise_seed), rng_(noise_seed) {
   options_.Validate();
   if (inner_.state_dim() < 4)
     throw InputError("controller", "needs at least the four TWR states to add noise to");
@@ -61,9 +71,15 @@ MeasuredController::MeasuredController(Controller& inner, const MeasurementOptio
 }
 
 void MeasuredController::Reset(std::uint64_t noise_seed) {
-  rng_ = SplitMix64(noise_seed);
+  seed_ = noise_seed;
+  Reset();
+}
+
+void MeasuredController::Reset() {
+  rng_ = SplitMix64(seed_);
   count_ = 0;
   last_read_ = 0;
+  ResetInner(inner_);
 }
 
 bool MeasuredController::Compute(const ConstVecRef& x, VecRef u) {

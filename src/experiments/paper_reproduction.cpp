@@ -12,6 +12,7 @@
 
 #include "nfoc/control/nfoc_controller.hpp"
 #include "nfoc/error.hpp"
+#include "nfoc/experiments/monte_carlo.hpp"
 #include "nfoc/experiments/range_search.hpp"
 #include "nfoc/experiments/twr_scenario.hpp"
 #include "nfoc/io/csv.hpp"
@@ -190,6 +191,75 @@ Claim MeasureRange(const RangeClaim& rc, const ReproduceOptions& o) {
     c.verdict += fmt::format(". Stable again above it at {} deg: the stable set is not an interval",
                              fmt::join(fin.range.stable_above_failure, ", "));
   if (!rc.note.empty()) c.verdict += ". " + rc.note;
+  return c;
+}
+
+// Beside the paper's two-plant robustness test (Section 4.3: one uncertain robot, M + 0.12 kg
+// = +18.75 %, H + 5 cm = +23.81 %): the same question asked of a population of robots in a box
+// that contains the paper's, with the controller designed on the nominal one. Unsaturated at
+// dt = 1 ms, to keep the two rows to ~10 s on two cores (an NFOC run costs 0.05-0.2 s).
+Claim MeasureMonteCarlo(ControllerKind kind, double paper_deg, const ReproduceOptions& o) {
+  MonteCarloOptions mc;
+  mc.scenario.controller = kind;
+  mc.runs = o.quick ? 8 : 40;
+  mc.spread = ParameterSpread::Uniform(10);
+  *mc.spread.Find("M") = 25;
+  *mc.spread.Find("H") = 25;
+  mc.seed = 1;
+  mc.run.pitch_deg = 60;  // one pitch for both controllers, on the search grid
+  mc.worst = 1;
+  mc.search.lo_deg = 30;
+  mc.search.hi_deg = 90;
+  mc.search.scan_step_deg = 30;
+  mc.search.resolution_deg = o.quick ? 5 : 1;
+  mc.parallel.threads = o.threads;
+  mc.parallel.progress_label = fmt::format("montecarlo {}", ToString(kind));
+  const MonteCarloResult r = RunMonteCarlo(mc);
+  // The paper's one uncertain robot under the same settings and search: what one plant says.
+  MonteCarloOptions one = mc;
+  one.scenario.plant = UncertainSpec(one.scenario.design);
+  one.runs = 1;
+  one.spread = ParameterSpread::Uniform(0);
+  one.parallel.progress_label.clear();
+  const MonteCarloResult single = RunMonteCarlo(one);
+
+  Claim c;
+  c.id = fmt::format("montecarlo-{}", ToString(kind));
+  c.section = "beside Sec. 4.3";
+  c.claim = fmt::format(
+      "{} robustness as a number: the largest initial pitch stabilised in >= 95 % of {} robots "
+      "with M, H within +-25 % and R, m, Kt, Kb, Rm within +-10 % (the paper's uncertain robot, "
+      "M +18.75 %, H +23.81 %, lies inside)",
+      kind == ControllerKind::kLoc ? "LOC" : "NFOC", mc.runs);
+  c.paper =
+      fmt::format("{:.1f} deg on its one uncertain robot, at 48 V (no population)", paper_deg);
+  auto deg = [](const std::optional<double>& v) {
+    return v ? fmt::format("{:g} deg", *v) : std::string("none");
+  };
+  c.ours = fmt::format(
+      "{}; from {:g} deg {} of {} stabilised, {:.1f} % (Wilson 95 % CI {:.1f}-{:.1f} %); the "
+      "paper's uncertain robot alone, same settings: {}",
+      deg(r.max_pitch_deg), mc.run.pitch_deg, r.successes, r.runs, 100 * r.success_rate,
+      100 * r.ci95.lo, 100 * r.ci95.hi, deg(single.max_pitch_deg));
+  c.settings = fmt::format("{}, {}; {}; search: {}", mc.scenario.Describe(), DescribeMonteCarlo(mc),
+                           mc.run.criterion.Describe(), DescribePitchSearch(mc));
+  c.verdict =
+      "ours: a population statistic, not the paper's measurement (no voltage limit here, 48 V "
+      "there; many robots instead of one), set beside it";
+  if (r.first_failing_deg) {
+    std::size_t n = 0;
+    for (const auto& l : r.levels)
+      if (l.pitch_deg == *r.first_failing_deg) n = l.evaluated - l.successes;
+    c.verdict += fmt::format(". At {:g} deg at least {} robots fail", *r.first_failing_deg, n);
+  }
+  if (!r.worst.empty()) {
+    const MonteCarloRun& w = r.plants[r.worst[0]];
+    std::string params;
+    for (const auto& p : SampledParameters())
+      params += fmt::format("{}{} {:.4g}", params.empty() ? "" : ", ", p.name, w.plant.*(p.member));
+    c.verdict += fmt::format(". Worst robot from {:g} deg (#{}: {}): {}", mc.run.pitch_deg, w.index,
+                             params, w.verdict);
+  }
   return c;
 }
 
@@ -475,6 +545,9 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
       ranges.size(),
       [&](std::size_t i, unsigned) { range_claims[i] = MeasureRange(ranges[i], one); }, outer);
   rep.claims.insert(rep.claims.end(), range_claims.begin(), range_claims.end());
+  // Right after the uncertain-robot ranges: each run in parallel inside, so one after the other.
+  rep.claims.push_back(MeasureMonteCarlo(ControllerKind::kLoc, 36.4, o));
+  rep.claims.push_back(MeasureMonteCarlo(ControllerKind::kNfoc, 77.6, o));
 
   for (const auto& extra : o.extra_figures)
     for (const auto& f : extra(o.out_dir)) rep.figures.push_back(f);

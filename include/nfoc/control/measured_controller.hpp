@@ -51,7 +51,9 @@ struct MeasurementOptions {
 };
 
 /// u_k = inner(y_{k-d}) with y_j = x_j + noise on psi, psi_dot (radians inside), d the delay in
-/// steps. Before d measurements exist, the first measurement y_0 stands for the earlier ones
+/// steps. The whole vector is delayed, the controller's own states too (x5, the tracking
+/// integral; x6 of the saturation-augmented plant), as if all were read at the same instant.
+/// Before d measurements exist, the first measurement y_0 stands for the earlier ones
 /// (the robot held still at its initial state before t = 0). The history is a ring buffer of
 /// d + 1 states allocated at construction: Compute() allocates nothing beyond what the inner
 /// controller does.
@@ -62,8 +64,12 @@ class MeasuredController final : public Controller {
   MeasuredController(Controller& inner, const MeasurementOptions& options,
                      std::uint64_t noise_seed);
 
-  /// Starts a new run: forgets the history and restarts the noise from @p noise_seed.
+  /// Starts a new run: forgets the history, restarts the noise from @p noise_seed and resets
+  /// the inner controller.
   void Reset(std::uint64_t noise_seed);
+  /// The same with the last seed given: a run's noise depends on its seed only (the simulator
+  /// may call this at the start of every run).
+  void Reset();
 
   Eigen::Index state_dim() const override { return inner_.state_dim(); }
   Eigen::Index input_dim() const override { return inner_.input_dim(); }
@@ -80,6 +86,7 @@ class MeasuredController final : public Controller {
   Controller& inner_;
   MeasurementOptions options_;
   double pitch_sigma_rad_ = 0.0, rate_sigma_rad_s_ = 0.0;
+  std::uint64_t seed_;
   SplitMix64 rng_;
   Eigen::MatrixXd history_;  // state_dim x (delay_steps + 1), column j % (d + 1) holds y_j
   long count_ = 0;           // measurements taken since Reset()
