@@ -131,9 +131,11 @@ class Recorder final : public Controller {
     u.setConstant(x(2));
     return true;
   }
+  void Reset() override { ++resets; }
   const Eigen::MatrixXd& gain() const override { return K_; }
   const CareSummary& last_summary() const override { return s_; }
   std::vector<Eigen::VectorXd> seen;
+  int resets = 0;
 
  private:
   Eigen::MatrixXd K_ = Eigen::MatrixXd::Zero(2, 5);
@@ -154,8 +156,9 @@ TEST(MeasuredController, DelaysByExactlyKStepsAndHoldsTheFirstMeasurementBefore)
           << "k = " << k << ", step " << j;
       ASSERT_EQ(u(0), 100.0 + std::max(0, j - k));
     }
-    // Reset forgets the history.
+    // Reset forgets the history and resets the inner controller (its warm start).
     c.Reset(1);
+    EXPECT_EQ(inner.resets, 1);
     x.setConstant(-5.0);
     ASSERT_TRUE(c.Compute(x, u));
     EXPECT_EQ(inner.seen.back(), x);

@@ -49,16 +49,6 @@ void MeasurementOptions::Validate() const {
   if (delay_steps > 1000000) throw InputError("delay_steps", "must be at most 1e6 steps");
 }
 
-namespace {
-
-// Controller::Reset() (forget the warm start) where the interface has it.
-template <class C>
-void ResetInner(C& c) {
-  if constexpr (requires { c.Reset(); }) c.Reset();
-}
-
-}  // namespace
-
 MeasuredController::MeasuredController(Controller& inner, const MeasurementOptions& options,
                                        std::uint64_t noise_seed)
     : inner_(inner), options_(options), seed_(noise_seed), rng_(noise_seed) {
@@ -79,7 +69,7 @@ void MeasuredController::Reset() {
   rng_ = SplitMix64(seed_);
   count_ = 0;
   last_read_ = 0;
-  ResetInner(inner_);
+  inner_.Reset();
 }
 
 bool MeasuredController::Compute(const ConstVecRef& x, VecRef u) {

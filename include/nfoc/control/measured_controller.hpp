@@ -67,9 +67,9 @@ class MeasuredController final : public Controller {
   /// Starts a new run: forgets the history, restarts the noise from @p noise_seed and resets
   /// the inner controller.
   void Reset(std::uint64_t noise_seed);
-  /// The same with the last seed given: a run's noise depends on its seed only (the simulator
-  /// may call this at the start of every run).
-  void Reset();
+  /// The same with the last seed given: a run's noise depends on its seed only (Simulate calls
+  /// this at the start of every run).
+  void Reset() override;
 
   Eigen::Index state_dim() const override { return inner_.state_dim(); }
   Eigen::Index input_dim() const override { return inner_.input_dim(); }
