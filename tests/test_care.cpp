@@ -27,6 +27,7 @@
 #include "nfoc/model/parameters.hpp"
 #include "nfoc/model/twr_model.hpp"
 #include "nfoc/riccati/care.hpp"
+#include "nfoc/riccati/care_extended.hpp"
 
 #include "alloc_counter.hpp"
 
@@ -451,6 +452,18 @@ TEST_P(CareMethodTest, NonFiniteInput) {
   ExpectFailure(p, GetParam(), CareStatus::kNonFiniteInput, "Inf");
 }
 
+TEST_P(CareMethodTest, OverflowingGIsNonFiniteInput) {
+  // Found by fuzz/fuzz_config (weights R = [5e-324, 1]): finite A, B, Q, R whose G = B R^-1 B'
+  // overflows. The Hamiltonian's balancing (dgebal) then met NaN and LAPACK's XERBLA ended the
+  // whole process; now it is a status.
+  Problem p = DoubleIntegrator();
+  p.R(0, 0) = 1e-320;  // subnormal: its Cholesky factor 1e-160 is positive, its inverse is Inf
+  ExpectFailure(p, GetParam(), CareStatus::kNonFiniteInput, "overflows");
+  p = DoubleIntegrator();
+  p.B(1, 0) = 1e200;  // R^-1 B' is finite, B R^-1 B' is not
+  ExpectFailure(p, GetParam(), CareStatus::kNonFiniteInput, "overflows");
+}
+
 TEST_P(CareMethodTest, RNotPositiveDefinite) {
   Problem p = DoubleIntegrator();
   p.B = MatrixXd::Identity(2, 2);
@@ -568,6 +581,37 @@ TEST(CareSizes, MismatchesThrowInputError) {
   EXPECT_THROW(SolveCare(p.A, p.B, p.Q, p.R, o, wrong_m), InputError);
   // The right sizes still solve with the same workspace afterwards.
   EXPECT_TRUE(SolveCare(p.A, p.B, p.Q, p.R, o, ws).IsUsable());
+}
+
+TEST(CareSizes, EmptyProblemThrowsInputError) {
+  // Found by fuzz/fuzz_care_solver: with no state or no input the R check read the first entry
+  // of an empty Cholesky diagonal (an Eigen assertion; out of bounds with NDEBUG).
+  const CareOptions o;
+  CareWorkspace no_input(2, 0), no_state(0, 1);
+  EXPECT_THROW(SolveCare(MatrixXd::Zero(2, 2), MatrixXd::Zero(2, 0), MatrixXd::Identity(2, 2),
+                         MatrixXd::Zero(0, 0), o, no_input),
+               InputError);
+  EXPECT_THROW(SolveCare(MatrixXd::Zero(0, 0), MatrixXd::Zero(0, 1), MatrixXd::Zero(0, 0),
+                         MatrixXd::Identity(1, 1), o, no_state),
+               InputError);
+}
+
+// --- Extended precision -----------------------------------------------------------------------
+TEST(CareExtended, SolutionIsExactlySymmetric) {
+  // Found by fuzz/fuzz_care_solver through NfocController's long-double fallback: an
+  // ill-conditioned problem (||H|| ~ 1e19) whose sign-function P came out with P12 and P21
+  // differing by a third, because Ps = (Ps + Ps') / 2 read entries it had already overwritten.
+  // Symmetrised by an exact average of two values, P must be symmetric bit for bit.
+  const MatrixXd A = (MatrixXd(2, 2) << -30, -8, -9.9215614423155, 240).finished();
+  const MatrixXd B = (MatrixXd(2, 1) << 0, 6).finished();
+  const MatrixXd Q = (MatrixXd(2, 2) << 0, 0, 0, 16).finished();
+  const MatrixXd R = (MatrixXd(1, 1) << 8.43750000463537e-36).finished();
+  for (const ExtendedPrecision precision :
+       {ExtendedPrecision::kLongDouble, ExtendedPrecision::kQuad}) {
+    const ExtendedCareResult e = SolveCareExtended(A, B, Q, R, precision);
+    ASSERT_TRUE(e.ok) << ToString(precision) << ": " << e.message;
+    EXPECT_EQ(e.P(0, 1), e.P(1, 0)) << ToString(precision);
+  }
 }
 
 // --- 5. No heap allocation on the Hamiltonian success path -----------------------------------

@@ -106,7 +106,7 @@ ExtendedCareResult Solve(const Eigen::Ref<const Eigen::MatrixXd>& A0,
   lhs << Z.topRightCorner(n, n), Z.bottomRightCorner(n, n) + I;
   rhs << -(Z.topLeftCorner(n, n) + I), -Z.bottomLeftCorner(n, n);
   Mat Ps = lhs.colPivHouseholderQr().solve(rhs);
-  Ps = (Ps + Ps.transpose()) / T(2);
+  Ps = ((Ps + Ps.transpose()) / T(2)).eval();  // eval: Ps on both sides of a transpose aliases
   // Residual in T, on the unscaled problem: P = D^-1 Ps D^-1.
   const Mat P = Dinv * Ps * Dinv;
   const Mat A1 = A0.cast<T>(), B1 = B0.cast<T>(), Q1 = Q0.cast<T>();
