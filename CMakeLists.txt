@@ -32,9 +32,23 @@ target_compile_options(nfoc PRIVATE ${NFOC_WARNINGS})
 target_link_libraries(nfoc
   PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE tomlplusplus::tomlplusplus Boost::boost ${SLICOT_LIBRARY} ${LAPACK_LIBRARIES} quadmath)
-# Boost's binary128 type needs GCC's __float128 extensions (the Q literal suffix, quadmath).
-if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+# Boost's binary128 type needs the GNU __float128 extensions (the Q literal suffix, quadmath),
+# which GCC and clang (x86-64) both give only in gnu++ mode; libquadmath is GCC's, for either.
+if(CMAKE_CXX_COMPILER_ID MATCHES "^(GNU|Clang)$")
   set_source_files_properties(src/riccati/care_extended.cpp PROPERTIES COMPILE_OPTIONS "-std=gnu++20")
+endif()
+# quadmath.h sits in GCC's private include directory, which clang does not search (and must not:
+# GCC's intrinsics headers there would shadow clang's), so clang gets a copy of that one header.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  execute_process(COMMAND gcc -print-file-name=include OUTPUT_VARIABLE NFOC_GCC_INCLUDE
+                  OUTPUT_STRIP_TRAILING_WHITESPACE)
+  if(NOT EXISTS "${NFOC_GCC_INCLUDE}/quadmath.h")
+    message(FATAL_ERROR "quadmath.h not found in GCC's include directory '${NFOC_GCC_INCLUDE}'")
+  endif()
+  configure_file(${NFOC_GCC_INCLUDE}/quadmath.h ${CMAKE_CURRENT_BINARY_DIR}/quadmath/quadmath.h
+                 COPYONLY)
+  set_property(SOURCE src/riccati/care_extended.cpp APPEND PROPERTY INCLUDE_DIRECTORIES
+               ${CMAKE_CURRENT_BINARY_DIR}/quadmath)
 endif()
 
 file(GLOB NFOC_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/nfoc/*.cpp)
@@ -55,7 +69,6 @@ if(MPI_CXX_FOUND)
 else()
   message(STATUS "nfoc: no MPI; sweeps run in one process")
 endif()
-
 
 if(NFOC_BUILD_TESTS)
   enable_testing()
