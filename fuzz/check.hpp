@@ -30,12 +30,11 @@ inline void CheckUsable(const CareSummary& s, const Eigen::MatrixXd& P, const Ei
   if (!P.allFinite() || !K.allFinite()) Fail("success with non-finite P or K", s);
   if (!(s.relative_residual >= 0.0 && s.relative_residual <= residual_tolerance))
     Fail("success with a residual outside [0, tolerance]", s);
-  // The two SolveCare methods compute the closed-loop eigenvalues. A warm controller update may
-  // certify the closed loop otherwise and leave them NaN, and the extended-precision fallback
-  // does not recompute them (its summary keeps the failed solve's abscissa, 0: reported, not
-  // fixed here), so only a plain SolveCare success is held to them.
-  const bool reference = !fallback && (s.method == CareMethod::kHamiltonianSchur ||
-                                       s.method == CareMethod::kSlicotSb02od);
+  // The two SolveCare methods, and the extended-precision fallback, compute the closed-loop
+  // eigenvalues; a warm controller update certifies the closed loop by a Lyapunov function
+  // instead and leaves them NaN, so only those are held to them.
+  const bool reference =
+      s.method == CareMethod::kHamiltonianSchur || s.method == CareMethod::kSlicotSb02od;
   if (reference && !(s.spectral_abscissa < 0.0)) Fail("success without a Hurwitz closed loop", s);
   if (reference && !s.closed_loop_eigenvalues.allFinite())
     Fail("success with non-finite eigenvalues", s);

@@ -12,11 +12,14 @@
 #include <cstdlib>
 #include <random>
 #include <stdexcept>
+#include <string>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 
 #include "nfoc/control/nfoc_controller.hpp"
 #include "nfoc/control/twr_controllers.hpp"
@@ -273,6 +276,52 @@ TEST(FastCare, SaturatedRunMatchesReference) {
   std::printf("saturated run: largest pitch difference %.3e rad; %ld warm, %ld fallbacks\n", worst,
               f.warm_solves(), f.warm_fallbacks());
   EXPECT_GT(f.warm_solves(), 9000);
+}
+
+// x' = A x + B u with constant A, B: the fallback's regression case below needs no robot.
+class ConstantPlant final : public SdcPlant {
+ public:
+  ConstantPlant(Eigen::MatrixXd A, Eigen::MatrixXd B) : A_(std::move(A)), B_(std::move(B)) {}
+  Eigen::Index state_dim() const override { return A_.rows(); }
+  Eigen::Index input_dim() const override { return B_.cols(); }
+  void Factorise(const ConstVecRef&, MatRef A, MatRef B) const override {
+    A = A_;
+    B = B_;
+  }
+  void Dynamics(const ConstVecRef& x, const ConstVecRef& u, VecRef xdot) const override {
+    xdot.noalias() = A_ * x + B_ * u;
+  }
+  std::string StateName(Eigen::Index i) const override { return i == 0 ? "a" : "b"; }
+
+ private:
+  Eigen::MatrixXd A_, B_;
+};
+
+// fuzz_care_solver found the extended-precision fallback reporting success with the failed
+// solve's eigenvalues (spectral abscissa 0). Now a fallback success carries the eigenvalues of
+// its own A - BK, which must be Hurwitz; otherwise it is a failure.
+TEST(FastCare, ExtendedFallbackReportsItsOwnClosedLoop) {
+  Eigen::MatrixXd A(2, 2), B(2, 1), Q = Eigen::MatrixXd::Zero(2, 2), R(1, 1);
+  A << 0, 0, -1, -9.9997;
+  B << 6, 0;
+  Q(0, 0) = 25;
+  Q(1, 1) = 5e-259;
+  R(0, 0) = 2.9e-244;
+  const ConstantPlant plant(A, B);
+  NfocController c(plant, Q, R);
+  c.set_extended_fallback(ExtendedPrecision::kLongDouble);
+  const CareSummary& s = c.UpdateGain(Eigen::VectorXd::Zero(2));
+  if (!s.IsUsable()) {
+    EXPECT_FALSE(s.message.empty());
+    return;
+  }
+  std::printf("%s\n", s.BriefReport().c_str());
+  ASSERT_TRUE(s.closed_loop_eigenvalues.allFinite()) << s.BriefReport();
+  EXPECT_LT(s.spectral_abscissa, 0.0) << s.BriefReport();
+  const Eigen::VectorXcd eig =
+      Eigen::EigenSolver<Eigen::MatrixXd>(A - B * c.gain(), false).eigenvalues();
+  EXPECT_NEAR(eig.real().maxCoeff(), s.spectral_abscissa, 1e-9 * std::abs(s.spectral_abscissa))
+      << "the reported closed loop is the gain's";
 }
 
 TEST(FastCare, NoAllocationInRepeatedWarmUpdates) {

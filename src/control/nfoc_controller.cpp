@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 
 #include "../riccati/care_internal.hpp"
 #include "../riccati/lapack.hpp"
@@ -235,13 +236,26 @@ const CareSummary& NfocController::UpdateGain(const ConstVecRef& x) {
        st == CareStatus::kInaccurate || st == CareStatus::kBackendFailure)) {
     const ExtendedCareResult ext = SolveCareExtended(A_, B_, Q_, R_, *fallback_);
     const std::string why = summary_.message;
-    if (ext.ok && ext.relative_residual <= options_.residual_tolerance) {
+    // The failed solve's eigenvalues describe nothing: the fallback's closed loop gets its own,
+    // and a non-Hurwitz one is no success (found by fuzz_care_solver).
+    Eigen::VectorXcd eig;
+    if (ext.ok) {
+      const Eigen::MatrixXd K = R_.llt().solve(B_.transpose() * ext.P);
+      eig = Eigen::EigenSolver<Eigen::MatrixXd>(A_ - B_ * K, false).eigenvalues();
+    }
+    const bool hurwitz = ext.ok && eig.allFinite() && eig.real().maxCoeff() < 0.0;
+    if (ext.ok && ext.relative_residual <= options_.residual_tolerance && hurwitz) {
       ws_.P = ext.P;
       ws_.K = R_.llt().solve(B_.transpose() * ws_.P);
       summary_.status = CareStatus::kSuccess;
       summary_.relative_residual = ext.relative_residual;
+      summary_.closed_loop_eigenvalues = eig;
+      summary_.spectral_abscissa = eig.real().maxCoeff();
       summary_.message = fmt::format("{} fallback after: {}", ToString(*fallback_), why);
       ++fallbacks_used_;
+    } else if (ext.ok && !hurwitz) {
+      summary_.message =
+          fmt::format("{}; {} fallback's A - BK is not Hurwitz", why, ToString(*fallback_));
     } else {
       summary_.message =
           fmt::format("{}; {} fallback failed too: {}", why, ToString(*fallback_),
