@@ -69,6 +69,14 @@ void SetWarm(Controller& c, bool on) {
   dynamic_cast<NfocController&>(c).set_warm_start(WarmStartOptions{.enabled = on});
 }
 
+// The run's state samples, in order.
+std::vector<Eigen::VectorXd> Samples(const TwrRunResult& r) {
+  std::vector<Eigen::VectorXd> xs;
+  for (Eigen::Index k = 0; k < r.sim.trajectory.x.cols(); ++k)
+    xs.push_back(r.sim.trajectory.x.col(k));
+  return xs;
+}
+
 // The states of a reference 10 s NFOC run from 60 deg at dt = 10^-dt_exp s, in order, so each
 // update's warm start is the previous sample's P, as in the control loop.
 const std::vector<Eigen::VectorXd>& RunStates(int dt_exp) {
@@ -81,9 +89,7 @@ const std::vector<Eigen::VectorXd>& RunStates(int dt_exp) {
     TwrRunOptions o;
     o.pitch_deg = 60.0;
     o.sim.dt = std::pow(10.0, -dt_exp);
-    const TwrRunResult r = RunTwr(model, *d.controller, o);
-    for (Eigen::Index k = 0; k < r.sim.trajectory.x.cols(); ++k)
-      xs.push_back(r.sim.trajectory.x.col(k));
+    xs = Samples(RunTwr(model, *d.controller, o));
   }
   return xs;
 }
@@ -91,6 +97,20 @@ const std::vector<Eigen::VectorXd>& RunStates(int dt_exp) {
 void ReportFallbacks(benchmark::State& state, const NfocController& c) {
   const double tried = static_cast<double>(c.warm_solves() + c.warm_fallbacks());
   state.counters["fallback_rate"] = tried > 0 ? c.warm_fallbacks() / tried : 0.0;
+}
+
+// One iteration is one update at the next of @p xs (wrapping round at the end).
+void UpdateAlong(benchmark::State& state, NfocController& c, const std::vector<Eigen::VectorXd>& xs,
+                 bool warm) {
+  Eigen::VectorXd u(c.input_dim());
+  std::size_t k = 0;
+  for (auto _ : state) {
+    c.Compute(xs[k], u);
+    benchmark::DoNotOptimize(u.data());
+    if (++k == xs.size()) k = 0;
+  }
+  ReportFallbacks(state, c);
+  state.SetLabel(warm ? "warm" : "reference");
 }
 
 // Args: dt = 10^-dt_exp s, warm start on (1) or reference (0). One iteration is one update at the
@@ -101,15 +121,7 @@ void BM_NfocUpdate5AlongRun(benchmark::State& state) {
   const TwrModel model(Ev3Spec().Resolve());
   NfocController c(model, TwrWeights{}.Q.asDiagonal(), TwrWeights{}.R.asDiagonal());
   c.set_warm_start(WarmStartOptions{.enabled = warm});
-  Eigen::VectorXd u(2);
-  std::size_t k = 0;
-  for (auto _ : state) {
-    c.Compute(xs[k], u);
-    benchmark::DoNotOptimize(u.data());
-    if (++k == xs.size()) k = 0;
-  }
-  ReportFallbacks(state, c);
-  state.SetLabel(warm ? "warm" : "reference");
+  UpdateAlong(state, c, xs, warm);
 }
 BENCHMARK(BM_NfocUpdate5AlongRun)
     ->ArgNames({"dt_exp", "warm"})
@@ -132,24 +144,12 @@ void BM_NfocUpdate6SaturatedAlongRun(benchmark::State& state) {
     TwrRunOptions o;
     o.pitch_deg = 20.0;
     o.sim.dt = 1e-3;
-    const TwrRunResult r = e->Run(o);
-    std::vector<Eigen::VectorXd> v;
-    for (Eigen::Index k = 0; k < r.sim.trajectory.x.cols(); ++k)
-      v.push_back(r.sim.trajectory.x.col(k));
-    return v;
+    return Samples(e->Run(o));
   }();
   auto e = TwrExperiment::Build(s, &why);
   auto& c = dynamic_cast<NfocController&>(e->controller());
   c.set_warm_start(WarmStartOptions{.enabled = warm});
-  Eigen::VectorXd u(1);
-  std::size_t k = 0;
-  for (auto _ : state) {
-    c.Compute(xs[k], u);
-    benchmark::DoNotOptimize(u.data());
-    if (++k == xs.size()) k = 0;
-  }
-  ReportFallbacks(state, c);
-  state.SetLabel(warm ? "warm" : "reference");
+  UpdateAlong(state, c, xs, warm);
 }
 BENCHMARK(BM_NfocUpdate6SaturatedAlongRun)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 

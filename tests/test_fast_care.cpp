@@ -25,6 +25,7 @@
 #include "nfoc/control/twr_controllers.hpp"
 #include "nfoc/error.hpp"
 #include "nfoc/experiments/twr_scenario.hpp"
+#include "nfoc/model/linear_plant.hpp"
 #include "nfoc/model/parameters.hpp"
 #include "nfoc/model/twr_model.hpp"
 #include "nfoc/sim/simulate.hpp"
@@ -278,25 +279,6 @@ TEST(FastCare, SaturatedRunMatchesReference) {
   EXPECT_GT(f.warm_solves(), 9000);
 }
 
-// x' = A x + B u with constant A, B: the fallback's regression case below needs no robot.
-class ConstantPlant final : public SdcPlant {
- public:
-  ConstantPlant(Eigen::MatrixXd A, Eigen::MatrixXd B) : A_(std::move(A)), B_(std::move(B)) {}
-  Eigen::Index state_dim() const override { return A_.rows(); }
-  Eigen::Index input_dim() const override { return B_.cols(); }
-  void Factorise(const ConstVecRef&, MatRef A, MatRef B) const override {
-    A = A_;
-    B = B_;
-  }
-  void Dynamics(const ConstVecRef& x, const ConstVecRef& u, VecRef xdot) const override {
-    xdot.noalias() = A_ * x + B_ * u;
-  }
-  std::string StateName(Eigen::Index i) const override { return i == 0 ? "a" : "b"; }
-
- private:
-  Eigen::MatrixXd A_, B_;
-};
-
 // fuzz_care_solver found the extended-precision fallback reporting success with the failed
 // solve's eigenvalues (spectral abscissa 0). Now a fallback success carries the eigenvalues of
 // its own A - BK, which must be Hurwitz; otherwise it is a failure.
@@ -307,7 +289,7 @@ TEST(FastCare, ExtendedFallbackReportsItsOwnClosedLoop) {
   Q(0, 0) = 25;
   Q(1, 1) = 5e-259;
   R(0, 0) = 2.9e-244;
-  const ConstantPlant plant(A, B);
+  const LinearPlant plant(A, B);
   NfocController c(plant, Q, R);
   c.set_extended_fallback(ExtendedPrecision::kLongDouble);
   const CareSummary& s = c.UpdateGain(Eigen::VectorXd::Zero(2));

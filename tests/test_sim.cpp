@@ -9,29 +9,24 @@
 #include "nfoc/control/lqr.hpp"
 #include "nfoc/control/twr_controllers.hpp"
 #include "nfoc/error.hpp"
+#include "nfoc/model/linear_plant.hpp"
 #include "nfoc/sim/simulate.hpp"
 #include "nfoc/sim/twr_run.hpp"
 
 namespace nfoc {
 namespace {
 
-// x' = A x + B u with constant A, B: the closed loop under u = -Kx is exp((A - BK) t) x0.
-class LinearPlant final : public SdcPlant {
- public:
-  LinearPlant(Eigen::MatrixXd A, Eigen::MatrixXd B) : A_(std::move(A)), B_(std::move(B)) {}
-  Eigen::Index state_dim() const override { return A_.rows(); }
-  Eigen::Index input_dim() const override { return B_.cols(); }
-  void Factorise(const ConstVecRef&, MatRef A, MatRef B) const override {
-    A = A_;
-    B = B_;
-  }
-  void Dynamics(const ConstVecRef& x, const ConstVecRef& u, VecRef xdot) const override {
-    xdot.noalias() = A_ * x + B_ * u;
-  }
+// LinearPlant: the closed loop under u = -Kx is exp((A - BK) t) x0.
 
- private:
-  Eigen::MatrixXd A_, B_;
-};
+TEST(LinearPlant, RejectsInconsistentMatrices) {
+  EXPECT_THROW(LinearPlant(Eigen::MatrixXd::Zero(2, 3), Eigen::MatrixXd::Zero(2, 1)), InputError);
+  EXPECT_THROW(LinearPlant(Eigen::MatrixXd::Zero(2, 2), Eigen::MatrixXd::Zero(3, 1)), InputError);
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(2, 2);
+  A(0, 1) = std::nan("");
+  EXPECT_THROW(LinearPlant(A, Eigen::MatrixXd::Zero(2, 1)), InputError);
+  const LinearPlant ok(Eigen::MatrixXd::Identity(2, 2), Eigen::MatrixXd::Ones(2, 1));
+  EXPECT_EQ(ok.StateName(1), "x2");
+}
 
 // Fails after a given number of updates, to check that failures stop the run with a reason.
 class FailingController final : public Controller {
