@@ -170,6 +170,7 @@ TEST_F(BasinCli, BadInputIsOneLineExitTwo) {
            {"basin --pitch-range -200:0:5" + out, "pitch-range"},
            {"basin --dt 0" + out, "dt"},
            {"basin --controller pid" + out, "controller"},
+           {"basin --out /proc/nfoc_cannot_be_here", "--out"},  // refused before the sweep
        }) {
     const CliRun r = RunCli(dir_, args);
     EXPECT_EQ(r.code, 2) << args << ": " << r.err;

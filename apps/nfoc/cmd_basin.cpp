@@ -4,6 +4,7 @@
 #include <iostream>
 #include <limits>
 #include <memory>
+#include <system_error>
 #include <thread>
 
 #include <fmt/format.h>
@@ -79,6 +80,9 @@ Command AddBasin(CLI::App& app) {
     b.run.sim.dt = o->dt;
     b.run.sim.duration = o->duration;
     b.Validate();
+    // An unwritable --out is found before the sweep, not after it.
+    if (std::error_code ec; !std::filesystem::create_directories(o->out, ec) && ec)
+      throw InputError("--out", fmt::format("cannot create '{}': {}", o->out, ec.message()));
     const ProcessGroup group;  // after validation: every rank refuses bad input the same way
     b.parallel.threads = o->threads > 0
                              ? o->threads
