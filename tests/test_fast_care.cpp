@@ -28,6 +28,7 @@
 #include "nfoc/model/linear_plant.hpp"
 #include "nfoc/model/parameters.hpp"
 #include "nfoc/model/twr_model.hpp"
+#include "nfoc/riccati/care_fixed.hpp"
 #include "nfoc/sim/simulate.hpp"
 #include "nfoc/sim/twr_run.hpp"
 
@@ -277,6 +278,30 @@ TEST(FastCare, SaturatedRunMatchesReference) {
   std::printf("saturated run: largest pitch difference %.3e rad; %ld warm, %ld fallbacks\n", worst,
               f.warm_solves(), f.warm_fallbacks());
   EXPECT_GT(f.warm_solves(), 9000);
+}
+
+// FixedCareSolver directly, on the scalar CARE 2aP - gP^2 + q = 0 with a = g = q = 1: roots
+// 1 + sqrt(2) (stabilising, a - gP = -sqrt(2)) and 1 - sqrt(2) (anti-stabilising). Newton from
+// near either root converges to it; only the stabilising one may pass the certificate.
+TEST(FixedCareSolver, CertificateRejectsTheAntiStabilisingRoot) {
+  using Solver = FixedCareSolver<1>;
+  const Solver::Matrix one = Solver::Matrix::Constant(1.0);
+  FixedCareSummary s;
+  Solver solver;
+  Solver::Matrix P = Solver::Matrix::Constant(2.0);
+  ASSERT_EQ(solver.Solve(one, one, one, P, FixedCareOptions{}, s), FixedCareStop::kConverged)
+      << ToString(s.stop);
+  EXPECT_NEAR(P(0, 0), 1.0 + std::sqrt(2.0), 1e-13);  // residual 1e-12 on a well-scaled root
+  EXPECT_LE(s.relative_residual, 1e-12);
+  EXPECT_GE(s.steps, 1);
+
+  Solver fresh;
+  P(0, 0) = -0.5;
+  EXPECT_EQ(fresh.Solve(one, one, one, P, FixedCareOptions{}, s), FixedCareStop::kNotCertified);
+  EXPECT_NEAR(P(0, 0), 1.0 - std::sqrt(2.0), 1e-12) << "it did converge, to the wrong root";
+
+  P(0, 0) = std::nan("");
+  EXPECT_EQ(fresh.Solve(one, one, one, P, FixedCareOptions{}, s), FixedCareStop::kNotFinite);
 }
 
 // fuzz_care_solver found the extended-precision fallback reporting success with the failed
