@@ -326,7 +326,8 @@ TEST(MonteCarlo, SearchOnIdenticalPlantsFindsTheNominalRange) {
   RangeSearchOptions s;
   s.resolution_deg = o.search.resolution_deg;
   s.scan_step_deg = o.search.scan_step_deg;
-  const RangeResult ref = FindStabilisationLimit(MakeTwrProbe(o.scenario, o.run, 1), s);
+  const RangeResult ref =
+      FindStabilisationLimit(MakeTwrProbe(o.scenario, o.run, WorkerCount(s.parallel)), s);
   ASSERT_TRUE(r.max_pitch_deg && ref.last_stable_deg);
   EXPECT_EQ(*r.max_pitch_deg, *ref.last_stable_deg);
   EXPECT_EQ(*r.first_failing_deg, *ref.first_unstable_deg);

@@ -90,6 +90,18 @@ TEST(RangeSearch, RejectsBadOptionsByField) {
   }
 }
 
+// A TWR probe holds one experiment per worker; a worker beyond its pool is refused, not an
+// out-of-bounds read (AddressSanitizer found a test calling it so).
+TEST(RangeSearch, TwrProbeRefusesWorkersBeyondItsPool) {
+  TwrScenario s;
+  s.controller = ControllerKind::kLoc;
+  TwrRunOptions run;
+  run.sim.duration = 0.5;
+  const StabilityProbe probe = MakeTwrProbe(s, run, 1);
+  EXPECT_NO_THROW(probe(10.0, 0));
+  EXPECT_THROW(probe(10.0, 1), InputError);
+}
+
 TEST(RangeSearch, ExceptionsInAProbeReachTheCaller) {
   StabilityProbe bad = [](double p, unsigned) -> RangeProbe {
     if (p > 40) throw InputError("probe", "boom");

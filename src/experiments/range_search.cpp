@@ -145,6 +145,10 @@ StabilityProbe MakeTwrProbe(const TwrScenario& scenario, const TwrRunOptions& ru
   (*pool)[0] = TwrExperiment::Build(scenario, &why);
   if (!(*pool)[0]) throw InputError("design", "no stabilising controller: " + why.BriefReport());
   return [pool, scenario, run](double pitch_deg, unsigned worker) {
+    // A search with more workers than the pool would index past it (found by ASan).
+    if (worker >= pool->size())
+      throw InputError("workers", fmt::format("probe built for {} workers, called from worker {}",
+                                              pool->size(), worker));
     auto& e = (*pool)[worker];
     if (!e) e = TwrExperiment::Build(scenario, nullptr);
     TwrRunOptions o = run;

@@ -52,6 +52,8 @@ RangeResult FindStabilisationLimit(const StabilityProbe& probe, const RangeSearc
 
 /// The probe for a scenario: one TwrExperiment per worker, built on first use.
 /// @p run carries dt, duration, integrator and criterion; its pitch is set per probe.
+/// @p workers must be at least the search's WorkerCount(options.parallel); a call from a worker
+/// beyond it throws InputError("workers", ...).
 StabilityProbe MakeTwrProbe(const TwrScenario& scenario, const TwrRunOptions& run,
                             unsigned workers);
 
