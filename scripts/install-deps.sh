@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# Installs, from Debian's packages, whatever the build needs and this machine lacks.
+# Installs, from Debian's packages, whatever the build needs and this machine lacks, plus any
+# packages named as arguments (scripts/fuzz.sh adds clang's).
 set -euo pipefail
 pkgs=(g++ cmake make pkg-config
       libeigen3-dev liblapack-dev libblas-dev libslicot-dev
       libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev libboost-dev
       googletest libgtest-dev libbenchmark-dev gnuplot-nox
-      libopenmpi-dev openmpi-bin)  # optional for the build, needed for the 2-rank basin test
+      libopenmpi-dev openmpi-bin  # optional for the build, needed for the 2-rank basin test
+      "$@")
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
