@@ -10,6 +10,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
+#include <memory>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -205,19 +206,29 @@ TEST(FastCare, ExtendedFallbackStillComposes) {
   EXPECT_EQ(c.warm_solves(), 19);
 }
 
+// Two 48 V saturation-augmented experiments (Section 4.3): the first on the default warm path,
+// the second pinned to the reference path.
+struct SaturatedPair {
+  std::unique_ptr<TwrExperiment> fast, ref;
+};
+SaturatedPair BuildSaturatedPair() {
+  TwrScenario s;
+  s.saturation_V = kMaxonEc60Volts;
+  CareSummary why;
+  SaturatedPair p{TwrExperiment::Build(s, &why), TwrExperiment::Build(s, &why)};
+  if (!p.fast || !p.ref) throw std::runtime_error(why.BriefReport());
+  dynamic_cast<NfocController&>(p.ref->controller())
+      .set_warm_start(WarmStartOptions{.enabled = false});
+  return p;
+}
+
 // The saturation-augmented 6-state model at 48 V (Section 4.3), where the CARE is badly
 // conditioned: x6 far past lambda makes B d phi(x6)/x6 tiny while Q_c's q66 = 2 phi^2 R11 stays.
 // Pairs of nearby states with x6 up to 1e4 lambda, compared with the reference path.
 TEST(FastCare, SaturatedStatesMatchReference) {
-  TwrScenario s;
-  s.saturation_V = kMaxonEc60Volts;
-  CareSummary why;
-  auto fast = TwrExperiment::Build(s, &why);
-  auto ref = TwrExperiment::Build(s, &why);
-  ASSERT_TRUE(fast && ref) << why.BriefReport();
-  auto& f = dynamic_cast<NfocController&>(fast->controller());
-  auto& r = dynamic_cast<NfocController&>(ref->controller());
-  r.set_warm_start(WarmStartOptions{.enabled = false});
+  const SaturatedPair pair = BuildSaturatedPair();
+  auto& f = dynamic_cast<NfocController&>(pair.fast->controller());
+  auto& r = dynamic_cast<NfocController&>(pair.ref->controller());
   std::mt19937_64 rng(4816);
   std::uniform_real_distribution<double> pitch(-80.0, 80.0), rate(-3000.0, 3000.0),
       small(-1.0, 1.0), decades(-1.0, 4.0);
@@ -255,14 +266,9 @@ TEST(FastCare, SaturatedStatesMatchReference) {
 // A saturated closed-loop run (48 V, from 20 deg, dt = 1 ms): the same as the reference run, and
 // the fast path carries it.
 TEST(FastCare, SaturatedRunMatchesReference) {
-  TwrScenario s;
-  s.saturation_V = kMaxonEc60Volts;
-  CareSummary why;
-  auto fast = TwrExperiment::Build(s, &why);
-  auto ref = TwrExperiment::Build(s, &why);
-  ASSERT_TRUE(fast && ref) << why.BriefReport();
-  dynamic_cast<NfocController&>(ref->controller())
-      .set_warm_start(WarmStartOptions{.enabled = false});
+  const SaturatedPair pair = BuildSaturatedPair();
+  const auto& fast = pair.fast;
+  const auto& ref = pair.ref;
   TwrRunOptions o;
   o.pitch_deg = 20.0;
   o.sim.dt = 1e-3;
