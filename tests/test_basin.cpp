@@ -15,6 +15,8 @@
 
 #include <gtest/gtest.h>
 
+#include "cli_run.hpp"
+
 #include "nfoc/error.hpp"
 #include "nfoc/experiments/basin.hpp"
 
@@ -104,36 +106,15 @@ TEST(Basin, PaperRangesForTheMarks) {
   EXPECT_FALSE(PaperRangeDeg(s));
 }
 
-std::string ShellQuote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
+using testing_cli::CliResult;
+using testing_cli::ReadAll;
 
-std::string ReadAll(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-struct CliRun {
-  int code = -1;
-  std::string out, err;
-};
-
-CliRun RunCli(const fs::path& dir, const std::string& args) {
-  const fs::path out = dir / "stdout.txt", err = dir / "stderr.txt";
-  std::string cmd = ShellQuote(NFOC_CLI_PATH);
-  cmd.append(" ").append(args);
-  cmd.append(" >").append(ShellQuote(out.string()));
-  cmd.append(" 2>").append(ShellQuote(err.string())).append(" </dev/null");
-  const int status = std::system(cmd.c_str());
-  CliRun r;
-  if (status != -1 && WIFEXITED(status)) r.code = WEXITSTATUS(status);
-  r.out = ReadAll(out);
-  r.err = ReadAll(err);
-  return r;
+// The basin tests write arguments as one string, split at spaces (their temp paths have none).
+CliResult RunCli(const fs::path& dir, const std::string& args) {
+  std::vector<std::string> split;
+  std::istringstream in(args);
+  for (std::string word; in >> word;) split.push_back(word);
+  return testing_cli::RunCli(dir, split);
 }
 
 class BasinCli : public ::testing::Test {
@@ -151,10 +132,10 @@ class BasinCli : public ::testing::Test {
 
 TEST_F(BasinCli, WritesTheCsvTheLibraryComputes) {
   const fs::path out = dir_ / "map";
-  const CliRun r = RunCli(dir_,
-                          "basin --controller loc --pitch-range -100:100:9 "
-                          "--pitch-rate-range -400:400:5 --duration 3 --threads 2 --out " +
-                              ShellQuote(out.string()));
+  const CliResult r = RunCli(dir_,
+                             "basin --controller loc --pitch-range -100:100:9 "
+                             "--pitch-rate-range -400:400:5 --duration 3 --threads 2 --out " +
+                                 out.string());
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("45 initial states"), std::string::npos) << r.out;
   EXPECT_EQ(ReadAll(out / "basin.csv"), BasinCsv(MapBasin(SmallMap(ControllerKind::kLoc))));
@@ -162,7 +143,7 @@ TEST_F(BasinCli, WritesTheCsvTheLibraryComputes) {
 }
 
 TEST_F(BasinCli, BadInputIsOneLineExitTwo) {
-  const std::string out = " --out " + ShellQuote((dir_ / "x").string());
+  const std::string out = " --out " + (dir_ / "x").string();
   for (const auto& [args, field] : std::vector<std::pair<std::string, std::string>>{
            {"basin --pitch-range 1:2" + out, "--pitch-range"},
            {"basin --pitch-range 10:-10:5" + out, "--pitch-range"},
@@ -172,7 +153,7 @@ TEST_F(BasinCli, BadInputIsOneLineExitTwo) {
            {"basin --controller pid" + out, "controller"},
            {"basin --out /proc/nfoc_cannot_be_here", "--out"},  // refused before the sweep
        }) {
-    const CliRun r = RunCli(dir_, args);
+    const CliResult r = RunCli(dir_, args);
     EXPECT_EQ(r.code, 2) << args << ": " << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << ": " << r.err;
     EXPECT_NE(r.err.find(field), std::string::npos) << args << ": " << r.err;

@@ -16,7 +16,9 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+
 #include <nlohmann/json.hpp>
+#include "cli_run.hpp"
 
 #include "nfoc/control/lqr.hpp"
 #include "nfoc/control/measured_controller.hpp"
@@ -360,17 +362,8 @@ TEST(MonteCarlo, DelayMustBeAWholeNumberOfSteps) {
 
 // --- the command line ---------------------------------------------------------------------
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string ReadAll(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using testing_cli::CliResult;
+using testing_cli::ReadAll;
 
 class MonteCarloCli : public ::testing::Test {
  protected:
@@ -384,18 +377,9 @@ class MonteCarloCli : public ::testing::Test {
     std::error_code ec;
     fs::remove_all(dir_, ec);
   }
-  Result Run(const std::vector<std::string>& args) const {
-    std::string cmd = std::string("'") + NFOC_CLI_PATH + "' montecarlo";
-    for (const auto& a : args) cmd.append(" '").append(a).append("'");
-    const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
-    cmd.append(" >'").append(out.string()).append("' 2>'").append(err.string());
-    cmd.append("' </dev/null");
-    const int status = std::system(cmd.c_str());
-    Result r;
-    if (status != -1 && WIFEXITED(status)) r.code = WEXITSTATUS(status);
-    r.out = ReadAll(out);
-    r.err = ReadAll(err);
-    return r;
+  CliResult Run(std::vector<std::string> args) const {
+    args.insert(args.begin(), "montecarlo");
+    return testing_cli::RunCli(dir_, args);
   }
   fs::path dir_;
 };
@@ -429,7 +413,7 @@ TEST_F(MonteCarloCli, BadInputIsOneLineNamingTheFlagAndExitTwo) {
   for (const Case& c : cases) {
     std::vector<std::string> args = base;
     args.insert(args.end(), c.args.begin(), c.args.end());
-    const Result r = Run(args);
+    const CliResult r = Run(args);
     std::string shown;
     for (const auto& a : c.args) shown += a + " ";
     EXPECT_EQ(r.code, 2) << shown << r.err;
@@ -437,19 +421,19 @@ TEST_F(MonteCarloCli, BadInputIsOneLineNamingTheFlagAndExitTwo) {
     EXPECT_NE(r.err.find(c.flag), std::string::npos) << shown << r.err;
     EXPECT_TRUE(r.out.empty()) << shown;
   }
-  const Result bad_kind = Run({"--controller", "pid", "--pitch", "10"});
+  const CliResult bad_kind = Run({"--controller", "pid", "--pitch", "10"});
   EXPECT_EQ(bad_kind.code, 2);
   EXPECT_NE(bad_kind.err.find("--controller: unknown"), std::string::npos) << bad_kind.err;
-  const Result no_pitch = Run({"--controller", "loc"});
+  const CliResult no_pitch = Run({"--controller", "loc"});
   EXPECT_EQ(no_pitch.code, 2);
   EXPECT_NE(no_pitch.err.find("--pitch"), std::string::npos) << no_pitch.err;
 }
 
 TEST_F(MonteCarloCli, JsonHasTheRateItsIntervalAndTheRunsAndOutWritesTheFiles) {
   const fs::path out = dir_ / "mc";
-  const Result r = Run({"--controller", "loc", "--pitch", "20", "--runs", "12", "--spread",
-                        "10,M=20", "--noise", "0.1,1", "--delay", "0.002", "--duration", "3",
-                        "--no-search", "--json", "--out", out.string()});
+  const CliResult r = Run({"--controller", "loc", "--pitch", "20", "--runs", "12", "--spread",
+                           "10,M=20", "--noise", "0.1,1", "--delay", "0.002", "--duration", "3",
+                           "--no-search", "--json", "--out", out.string()});
   ASSERT_EQ(r.code, 0) << r.err;
   const nlohmann::json j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j.at("runs"), 12);
