@@ -57,14 +57,35 @@ set_target_properties(nfoc_cli PROPERTIES OUTPUT_NAME nfoc)
 target_compile_options(nfoc_cli PRIVATE ${NFOC_WARNINGS})
 target_link_libraries(nfoc_cli PRIVATE nfoc CLI11::CLI11)
 # Optional: sweeps split across the ranks of an MPI job (`mpirun -n K nfoc basin ...`). Without
-# MPI the tool builds and runs as one process.
+# MPI the tool builds and runs as one process. With it, MPI lives in a module (nfoc_mpi) that nfoc
+# dlopens only under mpirun: linking Open MPI into nfoc itself made every start load nine more
+# shared libraries, 3-4 ms of a 12 ms start-up (mostly the loader's page faults).
 option(NFOC_WITH_MPI "Use MPI for the sweep commands when it is installed" ON)
+# The module's source is not nfoc's, though the glob above takes every apps/nfoc/*.cpp.
+set(NFOC_MPI_SHIM ${CMAKE_CURRENT_SOURCE_DIR}/apps/nfoc/mpi_shim.cpp)
+list(REMOVE_ITEM NFOC_CLI_SOURCES ${NFOC_MPI_SHIM})
+set_property(TARGET nfoc_cli PROPERTY SOURCES ${NFOC_CLI_SOURCES})
 if(NFOC_WITH_MPI)
-  find_package(MPI COMPONENTS CXX QUIET)
+  include(CheckLanguage)
+  check_language(C)
+  if(CMAKE_C_COMPILER)
+    enable_language(C)  # FindMPI finds MPI's C interface only with C enabled
+    find_package(MPI COMPONENTS C QUIET)
+  endif()
 endif()
-if(MPI_CXX_FOUND)
-  target_link_libraries(nfoc_cli PRIVATE MPI::MPI_CXX)
-  target_compile_definitions(nfoc_cli PRIVATE NFOC_HAVE_MPI=1)
+if(MPI_C_FOUND)
+  add_library(nfoc_mpi MODULE ${NFOC_MPI_SHIM})
+  target_compile_options(nfoc_mpi PRIVATE ${NFOC_WARNINGS})
+  # mpi.h in C++ would otherwise pull in the deprecated C++ bindings.
+  target_compile_definitions(nfoc_mpi PRIVATE OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)
+  target_link_libraries(nfoc_mpi PRIVATE MPI::MPI_C)
+  # Beside nfoc, where it looks for it; only the mpi_shim.h functions exported.
+  set_target_properties(nfoc_mpi PROPERTIES LIBRARY_OUTPUT_DIRECTORY $<TARGET_FILE_DIR:nfoc_cli>
+                        CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+  add_dependencies(nfoc_cli nfoc_mpi)  # building nfoc builds what it loads under mpirun
+  target_compile_definitions(nfoc_cli PRIVATE NFOC_HAVE_MPI=1
+                             NFOC_MPI_MODULE="$<TARGET_FILE_NAME:nfoc_mpi>")
+  target_link_libraries(nfoc_cli PRIVATE ${CMAKE_DL_LIBS})
   message(STATUS "nfoc: MPI found (${MPIEXEC_EXECUTABLE}): sweeps can run under mpirun")
 else()
   message(STATUS "nfoc: no MPI; sweeps run in one process")

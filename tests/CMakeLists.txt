@@ -16,7 +16,7 @@ foreach(src ${NFOC_TEST_SOURCES})
 endforeach()
 
 # The MPI split of `nfoc basin` against the single-process map (only when built with MPI).
-if(MPI_CXX_FOUND)
+if(MPI_C_FOUND)
   add_test(NAME basin_mpi_two_ranks
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/basin_mpi.sh $<TARGET_FILE:nfoc_cli>
                    ${MPIEXEC_EXECUTABLE})

@@ -1,15 +1,31 @@
 #include "process_group.hpp"
 
 #include <cstdlib>
+#include <filesystem>
+#include <stdexcept>
 #include <string>
+#include <system_error>
 
 #ifdef NFOC_HAVE_MPI
-#include <mpi.h>
+#include <dlfcn.h>
+
+#include "mpi_shim.h"
 #endif
 
 #include "nfoc/error.hpp"
 
 namespace nfoc::cli {
+
+#ifdef NFOC_HAVE_MPI
+struct ProcessGroup::Mpi {
+  NfocMpiInit init;
+  NfocMpiGatherCounts gather_counts;
+  NfocMpiGatherDoubles gather_doubles;
+  NfocMpiFinalize finalize;
+};
+#else
+struct ProcessGroup::Mpi {};
+#endif
 
 namespace {
 
@@ -20,21 +36,55 @@ bool StartedByMpirun() {
   return false;
 }
 
+#ifdef NFOC_HAVE_MPI
+void Check(int err, const char* call) {
+  if (err != 0)
+    throw std::runtime_error(std::string(call) + " failed (MPI error " + std::to_string(err) + ")");
+}
+
+// The module sits beside the executable (CMake builds it there), wherever the build tree is.
+std::filesystem::path ModulePath() {
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return (ec ? std::filesystem::path() : exe.parent_path()) / NFOC_MPI_MODULE;
+}
+
+std::string DlError() {
+  const char* e = dlerror();
+  return e != nullptr ? e : "no error text";
+}
+
+template <class F>
+F Symbol(void* module, const std::filesystem::path& path, const char* name) {
+  dlerror();
+  void* f = dlsym(module, name);
+  if (f == nullptr)
+    throw InputError("mpirun", "nfoc's MPI module " + path.string() + " lacks " + name + ": " +
+                                   DlError() + " (rebuild nfoc)");
+  return reinterpret_cast<F>(f);
+}
+#endif
+
 }  // namespace
 
 ProcessGroup::ProcessGroup() {
   if (!StartedByMpirun()) return;
 #ifdef NFOC_HAVE_MPI
-  int provided = 0;
-  // Only the main thread calls MPI; the workers compute.
-  MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided);
-  mpi_ = true;
-  MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
-  MPI_Comm_size(MPI_COMM_WORLD, &size_);
-  MPI_Comm local;
-  MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, rank_, MPI_INFO_NULL, &local);
-  MPI_Comm_size(local, &local_size_);
-  MPI_Comm_free(&local);
+  const std::filesystem::path path = ModulePath();
+  // Never dlclosed: Open MPI leaves handlers and threads behind after MPI_Finalize, and the
+  // process ends soon after anyway.
+  void* module = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (module == nullptr)
+    throw InputError("mpirun", "started by mpirun, but nfoc's MPI module (expected at " +
+                                   path.string() + ") did not load: " + DlError());
+  auto mpi = std::make_unique<Mpi>(Mpi{
+      Symbol<NfocMpiInit>(module, path, "nfoc_mpi_init"),
+      Symbol<NfocMpiGatherCounts>(module, path, "nfoc_mpi_gather_counts"),
+      Symbol<NfocMpiGatherDoubles>(module, path, "nfoc_mpi_gather_doubles"),
+      Symbol<NfocMpiFinalize>(module, path, "nfoc_mpi_finalize"),
+  });
+  Check(mpi->init(&rank_, &size_, &local_size_), "MPI_Init_thread");
+  mpi_ = std::move(mpi);
 #else
   const char* n = std::getenv("OMPI_COMM_WORLD_SIZE");
   if (n != nullptr && std::string(n) == "1") return;  // mpirun -n 1: the same as no mpirun
@@ -46,7 +96,7 @@ ProcessGroup::ProcessGroup() {
 
 ProcessGroup::~ProcessGroup() {
 #ifdef NFOC_HAVE_MPI
-  if (mpi_) MPI_Finalize();
+  if (mpi_) mpi_->finalize();
 #endif
 }
 
@@ -59,7 +109,7 @@ std::vector<std::vector<double>> ProcessGroup::GatherToRoot(const std::vector<do
 #ifdef NFOC_HAVE_MPI
   const int count = static_cast<int>(mine.size());
   std::vector<int> counts(is_root() ? size_ : 0), offsets;
-  MPI_Gather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
+  Check(mpi_->gather_counts(count, counts.data()), "MPI_Gather");
   std::vector<double> all;
   if (is_root()) {
     offsets.resize(size_);
@@ -70,8 +120,8 @@ std::vector<std::vector<double>> ProcessGroup::GatherToRoot(const std::vector<do
     }
     all.resize(total);
   }
-  MPI_Gatherv(mine.data(), count, MPI_DOUBLE, all.data(), counts.data(), offsets.data(), MPI_DOUBLE,
-              0, MPI_COMM_WORLD);
+  Check(mpi_->gather_doubles(mine.data(), count, all.data(), counts.data(), offsets.data()),
+        "MPI_Gatherv");
   if (is_root())
     for (int r = 0; r < size_; ++r)
       out.emplace_back(all.begin() + offsets[r], all.begin() + offsets[r] + counts[r]);

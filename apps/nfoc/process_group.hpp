@@ -3,14 +3,18 @@
 // MPI and started by mpirun. Without MPI it is always one process, and a launch by mpirun is
 // refused (each copy would compute and write the whole sweep).
 #include <cstddef>
+#include <memory>
 #include <vector>
 
 namespace nfoc::cli {
 
 class ProcessGroup {
  public:
-  /// Joins the MPI job when started by mpirun (MPI_Init_thread, before any worker thread).
-  /// @throws InputError("mpirun", ...) when started by mpirun without MPI support built in.
+  /// Joins the MPI job when started by mpirun (MPI_Init_thread, before any worker thread),
+  /// loading the MPI module built beside the executable only then: an ordinary start stays free
+  /// of Open MPI's libraries.
+  /// @throws InputError("mpirun", ...) when started by mpirun without MPI support built in, or
+  /// when the MPI module cannot be loaded.
   ProcessGroup();
   ~ProcessGroup();  // MPI_Finalize
   ProcessGroup(const ProcessGroup&) = delete;
@@ -26,8 +30,9 @@ class ProcessGroup {
   std::vector<std::vector<double>> GatherToRoot(const std::vector<double>& mine) const;
 
  private:
+  struct Mpi;  // the loaded module's functions; null when not in an MPI job
   int rank_ = 0, size_ = 1, local_size_ = 1;
-  bool mpi_ = false;
+  std::unique_ptr<const Mpi> mpi_;
 };
 
 }  // namespace nfoc::cli
