@@ -5,6 +5,8 @@ set -euo pipefail
 nfoc=$1 mpiexec=$2
 dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
+# MPI is dlopened under mpirun only: linked into nfoc it slowed every start by milliseconds.
+if ldd "$nfoc" | grep -E 'lib(mpi|open-pal|open-rte)'; then echo "nfoc links MPI directly"; exit 1; fi
 args=(basin --controller nfoc --pitch-range -100:100:9 --pitch-rate-range -400:400:5 --duration 3)
 "$nfoc" "${args[@]}" --out "$dir/one" >/dev/null
 # Root in CI containers; --oversubscribe: a 1-core machine may still run 2 ranks.
