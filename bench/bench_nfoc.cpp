@@ -97,6 +97,8 @@ const std::vector<Eigen::VectorXd>& RunStates(int dt_exp) {
 void ReportFallbacks(benchmark::State& state, const NfocController& c) {
   const double tried = static_cast<double>(c.warm_solves() + c.warm_fallbacks());
   state.counters["fallback_rate"] = tried > 0 ? c.warm_fallbacks() / tried : 0.0;
+  state.counters["steps_per_update"] = tried > 0 ? c.warm_steps() / tried : 0.0;
+  state.counters["factorisations_per_update"] = tried > 0 ? c.warm_factorisations() / tried : 0.0;
 }
 
 // One iteration is one update at the next of @p xs (wrapping round at the end).

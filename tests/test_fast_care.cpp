@@ -44,7 +44,7 @@ constexpr double kPTolerance = 1e-10;  // relative Frobenius, warm P vs referenc
 // arbitrary jump between pairs), so most fall back. The reference run from 87.2 deg at dt = 1 ms
 // diverges after 159 samples, where almost every update falls back.
 // Along real runs only the first update (from the x = 0 design's P) falls back.
-constexpr long kSeededFallbacks = 347;
+constexpr long kSeededFallbacks = 344;
 constexpr long kRun60Dt3Fallbacks = 1;
 constexpr long kRun60Dt4Fallbacks = 1;
 constexpr long kRun87Dt3Fallbacks = 139;
@@ -292,10 +292,11 @@ TEST(FastCare, SaturatedRunMatchesReference) {
 TEST(FixedCareSolver, CertificateRejectsTheAntiStabilisingRoot) {
   using Solver = FixedCareSolver<1>;
   const Solver::Matrix one = Solver::Matrix::Constant(1.0);
+  const Solver::Factor F = Solver::Factor::Constant(1, 1, 1.0);  // G = F F' = 1
   FixedCareSummary s;
   Solver solver;
   Solver::Matrix P = Solver::Matrix::Constant(2.0);
-  ASSERT_EQ(solver.Solve(one, one, one, P, FixedCareOptions{}, s), FixedCareStop::kConverged)
+  ASSERT_EQ(solver.Solve(one, F, one, P, FixedCareOptions{}, s), FixedCareStop::kConverged)
       << ToString(s.stop);
   EXPECT_NEAR(P(0, 0), 1.0 + std::sqrt(2.0), 1e-13);  // residual 1e-12 on a well-scaled root
   EXPECT_LE(s.relative_residual, 1e-12);
@@ -303,11 +304,11 @@ TEST(FixedCareSolver, CertificateRejectsTheAntiStabilisingRoot) {
 
   Solver fresh;
   P(0, 0) = -0.5;
-  EXPECT_EQ(fresh.Solve(one, one, one, P, FixedCareOptions{}, s), FixedCareStop::kNotCertified);
+  EXPECT_EQ(fresh.Solve(one, F, one, P, FixedCareOptions{}, s), FixedCareStop::kNotCertified);
   EXPECT_NEAR(P(0, 0), 1.0 - std::sqrt(2.0), 1e-12) << "it did converge, to the wrong root";
 
   P(0, 0) = std::nan("");
-  EXPECT_EQ(fresh.Solve(one, one, one, P, FixedCareOptions{}, s), FixedCareStop::kNotFinite);
+  EXPECT_EQ(fresh.Solve(one, F, one, P, FixedCareOptions{}, s), FixedCareStop::kNotFinite);
 }
 
 // fuzz_care_solver found the extended-precision fallback reporting success with the failed

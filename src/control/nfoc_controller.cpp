@@ -52,16 +52,29 @@ class FastCarePathN final : public FastCarePath {
         return summary.stop = FixedCareStop::kNotFinite;
       }
       Rinv_ = llt.solve(InputMatrix::Identity(R.rows(), R.rows()));
+      // G = B R^-1 B' = (B L^-T)(B L^-T)' with R = L L'. When every column of B is the same b
+      // (inputs acting through one direction), G = (1'R^-1 1) b b': a rank-one factor.
+      Linv_t_ = llt.matrixU().solve(InputMatrix::Identity(R.rows(), R.rows()));
+      one_r_one_ = Rinv_.sum();
     }
     B_ = B;
-    Rinv_Bt_.noalias() = Rinv_ * B_.transpose();
-    G_.noalias() = B_ * Rinv_Bt_;
+    const Eigen::Index m = B_.cols();
+    bool same_columns = m > 1 && one_r_one_ > 0.0;
+    for (Eigen::Index c = 1; c < m && same_columns; ++c) same_columns = B_.col(c) == B_.col(0);
+    if (same_columns) {
+      F_.resize(N, 1);
+      F_.col(0) = std::sqrt(one_r_one_) * B_.col(0);
+    } else {
+      F_.resize(N, m);
+      F_.noalias() = B_ * Linv_t_;
+    }
     A_ = A;
     Q_ = Q;
     P_ = P;
-    const FixedCareStop stop = solver_.Solve(A_, G_, Q_, P_, options, summary);
+    const FixedCareStop stop = solver_.Solve(A_, F_, Q_, P_, options, summary);
     if (stop == FixedCareStop::kConverged) {
       P = P_;
+      Rinv_Bt_.noalias() = Rinv_ * B_.transpose();
       K.noalias() = Rinv_Bt_ * P_;
     }
     return stop;
@@ -74,13 +87,15 @@ class FastCarePathN final : public FastCarePath {
   using InputMatrix =
       Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxFastInputs, kMaxFastInputs>;
   FixedCareSolver<N> solver_;
-  Matrix A_, G_, Q_, P_;
+  Matrix A_, Q_, P_;
+  typename FixedCareSolver<N>::Factor F_;
   // A one-row matrix must be row-major in Eigen.
   Eigen::Matrix<double, N, Eigen::Dynamic, N == 1 ? Eigen::RowMajor : Eigen::ColMajor, N,
                 kMaxFastInputs>
       B_;
   Eigen::Matrix<double, Eigen::Dynamic, N, 0, kMaxFastInputs, N> Rinv_Bt_;
-  InputMatrix Rkept_, Rinv_;
+  InputMatrix Rkept_, Rinv_, Linv_t_;
+  double one_r_one_ = 0.0;
 };
 
 std::unique_ptr<FastCarePath> MakeFastCarePath(Eigen::Index n, Eigen::Index m) {
@@ -125,6 +140,7 @@ NfocController::NfocController(const SdcPlant& plant, const Eigen::MatrixXd& Q,
   internal::RequireSize("Q", Q_, plant.state_dim(), plant.state_dim());
   internal::RequireSize("R", R_, plant.input_dim(), plant.input_dim());
   if (std::string why; !options_.IsValid(&why)) throw InputError("CareOptions", why);
+  weights_symmetric_ = internal::IsSymmetric(Q_) && internal::IsSymmetric(R_);
 }
 
 NfocController::~NfocController() = default;
@@ -145,14 +161,15 @@ void NfocController::CertifiedSummary(double residual, int steps) {
 
 // FixedCareSolver from the previous P; on false ws_.P and ws_.K are untouched.
 bool NfocController::TryFixedSizeUpdate() {
-  if (!B_.allFinite() || !R_.allFinite() || !internal::IsSymmetric(Q_) ||
-      !internal::IsSymmetric(R_))
-    return false;
+  // Non-finite A, B or R reach the solver as a non-finite A or factor of G, and stop it there.
+  if (!weights_symmetric_) return false;
   const FixedCareOptions options{.residual_tolerance = warm_.residual_tolerance,
                                  .max_steps = warm_.max_iterations};
   FixedCareSummary s;
-  if (fast_->Solve(A_, B_, Q_, R_, ws_.P, ws_.K, options, s) != FixedCareStop::kConverged)
-    return false;
+  const FixedCareStop stop = fast_->Solve(A_, B_, Q_, R_, ws_.P, ws_.K, options, s);
+  warm_steps_ += s.steps;
+  warm_factorisations_ += s.factorisations;
+  if (stop != FixedCareStop::kConverged) return false;
   CertifiedSummary(s.relative_residual, s.steps);
   return true;
 }
@@ -221,7 +238,10 @@ bool NfocController::TryWarmUpdate() {
 
 const CareSummary& NfocController::UpdateGain(const ConstVecRef& x) {
   plant_.Factorise(x, A_, B_);
-  if (schedule_) schedule_(x, Q_, R_);
+  if (schedule_) {
+    schedule_(x, Q_, R_);
+    weights_symmetric_ = internal::IsSymmetric(Q_) && internal::IsSymmetric(R_);
+  }
   if (warm_.enabled && have_previous_P_) {
     if (fast_ ? TryFixedSizeUpdate() : TryWarmUpdate()) {
       ++warm_solves_;

@@ -21,15 +21,19 @@ const char* ToString(FixedCareStop stop) {
 }
 
 template <int N>
-double FixedCareSolver<N>::Residual(const Matrix& A, const Matrix& G, const Matrix& Q,
-                                    const Matrix& P) {
+double FixedCareSolver<N>::Residual(const Matrix& A, const Factor& F, const Matrix& Q,
+                                    double q_norm, const Matrix& P) {
   AtP_.noalias() = A.transpose() * P;
-  GP_.noalias() = G * P;
-  PGP_.noalias() = P * GP_;
+  // Column by column: fixed-size kernels whatever F's (runtime) rank; r = 1 for the robot.
+  PF_.resize(N, F.cols());
+  for (Eigen::Index c = 0; c < F.cols(); ++c) PF_.col(c).noalias() = P * F.col(c);
+  PGP_.noalias() = PF_.col(0) * PF_.col(0).transpose();
+  for (Eigen::Index c = 1; c < F.cols(); ++c) PGP_.noalias() += PF_.col(c) * PF_.col(c).transpose();
   res_ = AtP_ + AtP_.transpose() - PGP_ + Q;
   // CareRelativeResidual's denominator, so the tolerance means what it means for SolveCare.
-  const double denom = 2.0 * AtP_.norm() + PGP_.norm() + Q.norm();
+  const double denom = 2.0 * AtP_.norm() + PGP_.norm() + q_norm;
   const double r = res_.norm();
+  res_norm_ = r;
   return denom == 0.0 ? r : r / denom;
 }
 
@@ -51,34 +55,90 @@ void FixedCareSolver<N>::Factorise(const Matrix& Ac) {
   // A zero pivot means Ac has eigenvalues summing to zero (e.g. on the imaginary axis): no
   // unique correction. Scale-aware, since the operator's entries carry A's units.
   have_operator_ = d.allFinite() && d.minCoeff() > 1e-14 * d.maxCoeff();
+  if (!have_operator_) return;
+  // Chord steps reuse the operator many times (about 70 updates per factorisation along a run at
+  // dt = 0.1 ms), so its explicit inverse pays: a step is then one dense matrix-vector product
+  // instead of two dependent triangular sweeps.
+  inverse_ = lu_.inverse();
+  have_operator_ = inverse_.allFinite();
 }
 
 template <int N>
-FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Matrix& G, const Matrix& Q,
+void FixedCareSolver<N>::SolveOperator() {
+  // Column-oriented: each column is an axpy over a compile-time length, unrolled and vectorised.
+  tmp_ = inverse_.col(0) * rhs_(0);
+  for (int j = 1; j < kUnknowns; ++j) tmp_ += inverse_.col(j) * rhs_(j);
+  rhs_ = tmp_;
+}
+
+template <int N>
+bool FixedCareSolver<N>::PositiveDefinite(const Matrix& M) {
+  // Column-by-column LDL': M = L D L' with L unit lower; D(k) > 0 for all k iff M > 0.
+  Matrix W = M;
+  for (int k = 0; k < N; ++k) {
+    const double d = W(k, k);
+    if (!(d > 0.0)) return false;
+    const double inv = 1.0 / d;
+    for (int j = k + 1; j < N; ++j) {
+      const double l = W(j, k) * inv;
+      for (int i = j; i < N; ++i) W(i, j) -= l * W(i, k);
+    }
+  }
+  return true;
+}
+
+template <int N>
+double FixedCareSolver<N>::DiagonalFloor(const Matrix& Q) {
+  for (int j = 0; j < N; ++j)
+    for (int i = 0; i < N; ++i)
+      if (i != j && Q(i, j) != 0.0) return 0.0;
+  return Q.diagonal().minCoeff();
+}
+
+template <int N>
+FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const Matrix& Q,
                                         Matrix& P, const FixedCareOptions& options,
                                         FixedCareSummary& summary) {
   summary = FixedCareSummary{};
-  auto stop = [&](FixedCareStop why) { return summary.stop = why; };
-  if (!A.allFinite() || !G.allFinite() || !Q.allFinite() || !P.allFinite())
+  bool used_extrapolation = false;
+  auto stop = [&](FixedCareStop why) {
+    // Trust the predictor next time only after it served a one-step solve.
+    extrapolation_won_ =
+        why == FixedCareStop::kConverged && used_extrapolation && summary.steps <= 1;
+    return summary.stop = why;
+  };
+  if (!A.allFinite() || !F.allFinite() || !Q.allFinite() || !P.allFinite())
     return stop(FixedCareStop::kNotFinite);
+  const double q_norm = Q.norm();
   P = 0.5 * (P + P.transpose()).eval();
   entry_ = P;
 
-  double rel = Residual(A, G, Q, P);
   // Along a trajectory P moves smoothly: the linear extrapolation from the last two solutions is
-  // a second-order predictor. Kept only when its residual is smaller, so a jump costs one residual.
-  if (have_last_ && options.extrapolate) {
-    Pprev_ = P;
-    saved_res_ = res_;
-    saved_pgp_ = PGP_;
-    P = 2.0 * Pprev_ - last_;
-    const double extrapolated = Residual(A, G, Q, P);
-    if (extrapolated < rel) {
-      rel = extrapolated;
-    } else {
-      P = Pprev_;
-      res_ = saved_res_;
-      PGP_ = saved_pgp_;
+  // a second-order predictor. Kept only when its residual is smaller, so a jump costs one residual;
+  // while it keeps winning (and the solve needs one step) its rival is not evaluated.
+  const bool extrapolate = have_last_ && options.extrapolate;
+  double rel;
+  if (extrapolate && extrapolation_won_) {
+    P = 2.0 * entry_ - last_;
+    rel = Residual(A, F, Q, q_norm, P);
+    used_extrapolation = true;
+  } else {
+    rel = Residual(A, F, Q, q_norm, P);
+    if (extrapolate) {
+      saved_res_ = res_;
+      saved_pgp_ = PGP_;
+      saved_pf_ = PF_;
+      P = 2.0 * entry_ - last_;
+      const double extrapolated = Residual(A, F, Q, q_norm, P);
+      if (extrapolated < rel) {
+        rel = extrapolated;
+        used_extrapolation = true;
+      } else {
+        P = entry_;
+        res_ = saved_res_;
+        PGP_ = saved_pgp_;
+        PF_ = saved_pf_;
+      }
     }
   }
   bool refactor = !have_operator_;
@@ -90,7 +150,7 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Matrix& G, const 
     }
     const bool fresh = refactor;
     if (refactor) {
-      Ac_.noalias() = G * P;
+      Ac_.noalias() = F * PF_.transpose();  // G P = F (PF)'
       Ac_ = A - Ac_;
       Factorise(Ac_);
       ++summary.factorisations;
@@ -98,7 +158,7 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Matrix& G, const 
     }
     for (int j = 0; j < N; ++j)
       for (int i = 0; i <= j; ++i) rhs_(Index(i, j)) = -0.5 * (res_(i, j) + res_(j, i));
-    rhs_ = lu_.solve(rhs_).eval();
+    SolveOperator();
     Pprev_ = P;
     for (int j = 0; j < N; ++j)
       for (int i = 0; i <= j; ++i) {
@@ -106,17 +166,15 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Matrix& G, const 
         if (i != j) P(j, i) = P(i, j);
       }
     ++summary.steps;
-    const double next = Residual(A, G, Q, P);
+    const double next = Residual(A, F, Q, q_norm, P);
     // A chord step from a stale operator that contracts too little: the next step is a full
-    // Newton step from a fresh factorisation. A fresh one that does not help at all is divergence.
+    // Newton step from a fresh factorisation. A chord step that made things worse is undone. A
+    // full Newton step is kept even when the residual grew: from a far start Newton's residual is
+    // not monotone (its P is, from a stabilising start), and max_steps bounds the attempt.
     refactor = !(next <= options.refactor_ratio * rel);
-    if (!(next < rel)) {
-      if (fresh) {
-        summary.relative_residual = next;
-        return stop(FixedCareStop::kNoConvergence);
-      }
-      P = Pprev_;  // a stale operator made it worse: undo, and take a Newton step instead
-      rel = Residual(A, G, Q, P);
+    if (!(next < rel) && !fresh) {
+      P = Pprev_;
+      rel = Residual(A, F, Q, q_norm, P);
       continue;
     }
     rel = next;
@@ -125,11 +183,13 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Matrix& G, const 
 
   // Lyapunov certificate: P > 0 and W = -(Ac'P + P Ac) > 0 imply Ac Hurwitz. With the last
   // residual's pieces, W = Q + PGP - Res(P) exactly (PGP_ is that P's), so no product is needed.
-  llt_.compute(P);
-  if (llt_.info() != Eigen::Success) return stop(FixedCareStop::kNotCertified);
-  GP_ = Q + PGP_ - res_;
-  llt_.compute(GP_);
-  if (llt_.info() != Eigen::Success) return stop(FixedCareStop::kNotCertified);
+  // Since PGP >= 0, lambda_min(W) >= lambda_min(Q) - ||Res||_2: for a diagonal Q (the usual
+  // weights) whose smallest entry exceeds ||Res||_F, W > 0 without a factorisation.
+  if (!PositiveDefinite(P)) return stop(FixedCareStop::kNotCertified);
+  if (!(DiagonalFloor(Q) > res_norm_)) {
+    work_ = Q + PGP_ - res_;
+    if (!PositiveDefinite(work_)) return stop(FixedCareStop::kNotCertified);
+  }
   last_ = entry_;
   have_last_ = true;
   return stop(FixedCareStop::kConverged);

@@ -71,6 +71,10 @@ class NfocController final : public Controller {
   /// had to be used, since construction. Updates without a previous usable P count in neither.
   long warm_solves() const { return warm_solves_; }
   long warm_fallbacks() const { return warm_fallbacks_; }
+  /// Over the fixed-size warm solves since construction: correction steps taken, and how many of
+  /// them refactorised the Lyapunov operator (the expensive kind). For benchmarks and tuning.
+  long warm_steps() const { return warm_steps_; }
+  long warm_factorisations() const { return warm_factorisations_; }
 
   /// The Riccati solution P of the last update (valid when last_summary() is usable).
   const Eigen::MatrixXd& riccati_solution() const { return ws_.P; }
@@ -89,9 +93,12 @@ class NfocController final : public Controller {
   std::optional<ExtendedPrecision> fallback_;
   long fallbacks_used_ = 0;
   WarmStartOptions warm_;
-  bool have_previous_P_ = false;  // ws_.P holds the last usable solution
+  bool have_previous_P_ = false;    // ws_.P holds the last usable solution
+  bool weights_symmetric_ = false;  // of Q_ and R_, checked when they change
   long warm_solves_ = 0;
   long warm_fallbacks_ = 0;
+  long warm_steps_ = 0;
+  long warm_factorisations_ = 0;
   std::unique_ptr<internal::FastCarePath> fast_;  // null for n > 8 or m > 8
 
   bool TryWarmUpdate();

@@ -1,6 +1,8 @@
 #pragma once
 // A fixed-size, warm-started CARE solver for the NFOC inner loop: A'P + PA - PGP + Q = 0 with
-// G = B R^-1 B', from a nearby P (the previous update's), by Newton's method on the residual.
+// G = B R^-1 B' = F F', from a nearby P (the previous update's), by Newton's method on the
+// residual. G comes as its factor F (n x r): PGP = (PF)(PF)' costs 2n^2 r instead of 2n^3, and
+// when the inputs act through one direction (the robot's two motors share B's column) r = 1.
 //
 // Why it is fast: for n <= 8 every matrix lives on the stack, and the Newton (Lyapunov) operator
 // E -> Ac'E + E Ac, Ac = A - GP, is a dense n(n+1)/2 square system that is LU-factorised once and
@@ -11,7 +13,6 @@
 // -(Ac'P + P Ac) > 0, two Cholesky factorisations); the stabilising solution is the only one with
 // that property, so an accepted P is the stabilising P to the residual's accuracy. Anything else
 // is a typed stop, and the caller falls back to the reference solver.
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <Eigen/LU>
 
@@ -39,7 +40,7 @@ struct FixedCareOptions {
   /// of the operator at the current P (a full Newton step next).
   double refactor_ratio = 0.01;
   /// Start from 2 P - P_last (the previous converged solve's warm start) when that has the
-  /// smaller residual.
+  /// smaller residual. While it keeps winning within one step, only its residual is computed.
   bool extrapolate = true;
 };
 
@@ -56,39 +57,56 @@ class FixedCareSolver {
 
  public:
   using Matrix = Eigen::Matrix<double, N, N>;
+  static constexpr int kMaxFactorColumns = 8;
+  /// G's factor: n rows, at most 8 columns (a one-row matrix must be row-major in Eigen).
+  using Factor = Eigen::Matrix<double, N, Eigen::Dynamic,
+                               N == 1 ? Eigen::RowMajor : Eigen::ColMajor, N, kMaxFactorColumns>;
   static constexpr int kUnknowns = N * (N + 1) / 2;
 
-  /// Solves from the P passed in (a nearby solution). On kConverged P holds the stabilising
-  /// solution; otherwise P is unspecified (scratch) and the caller must solve afresh.
+  /// Solves from the P passed in (a nearby solution), with G = F F'. On kConverged P holds the
+  /// stabilising solution; otherwise P is unspecified (scratch) and the caller must solve afresh.
   /// Does no heap allocation.
-  FixedCareStop Solve(const Matrix& A, const Matrix& G, const Matrix& Q, Matrix& P,
+  FixedCareStop Solve(const Matrix& A, const Factor& F, const Matrix& Q, Matrix& P,
                       const FixedCareOptions& options, FixedCareSummary& summary);
 
   /// Forget the factorised operator (e.g. after the caller replaced P from elsewhere). Solve
   /// works either way; this only avoids one wasted chord step from a stale operator.
-  void Invalidate() { have_operator_ = false; }
+  void Invalidate() { have_operator_ = extrapolation_won_ = false; }
   /// Also forget the previous solution used for extrapolation (a new, unrelated sequence).
-  void Reset() { have_operator_ = have_last_ = false; }
+  void Reset() { have_operator_ = have_last_ = extrapolation_won_ = false; }
 
  private:
   using OperatorMatrix = Eigen::Matrix<double, kUnknowns, kUnknowns>;
   using Vector = Eigen::Matrix<double, kUnknowns, 1>;
 
-  // Residual A'P + PA - PGP + Q into res_, relative to the reference's denominator.
-  double Residual(const Matrix& A, const Matrix& G, const Matrix& Q, const Matrix& P);
+  // Residual A'P + PA - PGP + Q into res_ (PF_, PGP_ for that P), relative to the reference's
+  // denominator; q_norm is ||Q||_F.
+  double Residual(const Matrix& A, const Factor& F, const Matrix& Q, double q_norm,
+                  const Matrix& P);
   void Factorise(const Matrix& Ac);
+  // rhs_ <- L^-1 rhs_ with the factorised operator's explicit inverse.
+  void SolveOperator();
+  // Positive definiteness by an LDL' without pivoting: every pivot > 0 (no square roots).
+  static bool PositiveDefinite(const Matrix& M);
+  // lambda_min(Q) when Q is diagonal, else 0 (no cheap bound).
+  static double DiagonalFloor(const Matrix& Q);
 
   static constexpr int Index(int i, int j) {  // packed upper triangle, column by column
     return i <= j ? j * (j + 1) / 2 + i : i * (i + 1) / 2 + j;
   }
 
-  Matrix res_, AtP_, GP_, PGP_, Ac_, Pprev_, entry_, last_, saved_res_, saved_pgp_;
+  Matrix res_, AtP_, PGP_, Ac_, Pprev_, entry_, last_, saved_res_, saved_pgp_, work_;
+  Factor PF_, saved_pf_;
   OperatorMatrix L_;
   Eigen::PartialPivLU<OperatorMatrix> lu_;
-  Eigen::LLT<Matrix> llt_;
-  Vector rhs_;
+  OperatorMatrix inverse_;
+  Vector rhs_, tmp_;
+  double res_norm_ = 0.0;  // ||res_||_F
   bool have_operator_ = false;
   bool have_last_ = false;  // last_ holds the warm start of the last converged solve
+  // Whether the last solve's extrapolated start beat the previous P: then only its residual is
+  // computed (one residual per update instead of two); a loss switches back for one update.
+  bool extrapolation_won_ = false;
 };
 
 extern template class FixedCareSolver<1>;
