@@ -1,5 +1,6 @@
 #include "nfoc/riccati/care_fixed.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace nfoc {
@@ -23,15 +24,17 @@ const char* ToString(FixedCareStop stop) {
 template <int N>
 double FixedCareSolver<N>::Residual(const Matrix& A, const Factor& F, const Matrix& Q,
                                     double q_norm, const Matrix& P) {
-  AtP_.noalias() = A.transpose() * P;
+  // P A rather than A'P: P is symmetric, so P A = (A'P)', and the product is then column axpys
+  // (vectorised) instead of dot products.
+  PA_.noalias() = P * A;
   // Column by column: fixed-size kernels whatever F's (runtime) rank; r = 1 for the robot.
   PF_.resize(N, F.cols());
   for (Eigen::Index c = 0; c < F.cols(); ++c) PF_.col(c).noalias() = P * F.col(c);
   PGP_.noalias() = PF_.col(0) * PF_.col(0).transpose();
   for (Eigen::Index c = 1; c < F.cols(); ++c) PGP_.noalias() += PF_.col(c) * PF_.col(c).transpose();
-  res_ = AtP_ + AtP_.transpose() - PGP_ + Q;
+  res_ = PA_ + PA_.transpose() - PGP_ + Q;
   // CareRelativeResidual's denominator, so the tolerance means what it means for SolveCare.
-  const double denom = 2.0 * AtP_.norm() + PGP_.norm() + q_norm;
+  const double denom = 2.0 * PA_.norm() + PGP_.norm() + q_norm;
   const double r = res_.norm();
   res_norm_ = r;
   return denom == 0.0 ? r : r / denom;
@@ -50,17 +53,45 @@ void FixedCareSolver<N>::Factorise(const Matrix& Ac) {
         L_(row, Index(i, m)) += Ac(m, j);
       }
     }
-  lu_.compute(L_);
-  const auto d = lu_.matrixLU().diagonal().cwiseAbs();
-  // A zero pivot means Ac has eigenvalues summing to zero (e.g. on the imaginary axis): no
-  // unique correction. Scale-aware, since the operator's entries carry A's units.
-  have_operator_ = d.allFinite() && d.minCoeff() > 1e-14 * d.maxCoeff();
-  if (!have_operator_) return;
   // Chord steps reuse the operator many times (about 70 updates per factorisation along a run at
   // dt = 0.1 ms), so its explicit inverse pays: a step is then one dense matrix-vector product
-  // instead of two dependent triangular sweeps.
-  inverse_ = lu_.inverse();
-  have_operator_ = inverse_.allFinite();
+  // instead of two dependent triangular sweeps. Gauss-Jordan with partial pivoting on contiguous
+  // rows, in place: Eigen's PartialPivLU::inverse() for this size goes through its blocked GEMM
+  // machinery and cost a fifth of a basin sweep.
+  constexpr int K = kUnknowns;
+  int pivot_row[K];
+  double largest = 0.0, smallest = 0.0;
+  for (int k = 0; k < K; ++k) {
+    int p = k;
+    double best = std::abs(L_(k, k));
+    for (int i = k + 1; i < K; ++i)
+      if (std::abs(L_(i, k)) > best) best = std::abs(L_(p = i, k));
+    // A zero pivot means Ac has eigenvalues summing to zero (e.g. on the imaginary axis): no
+    // unique correction. Judged at the end against the largest pivot: scale-aware, since the
+    // operator's entries carry A's units.
+    if (!(best > 0.0) || !std::isfinite(best)) {
+      have_operator_ = false;
+      return;
+    }
+    largest = k == 0 ? best : std::max(largest, best);
+    smallest = k == 0 ? best : std::min(smallest, best);
+    pivot_row[k] = p;
+    if (p != k) L_.row(k).swap(L_.row(p));
+    const double inv = 1.0 / L_(k, k);
+    L_(k, k) = 1.0;
+    L_.row(k) *= inv;
+    for (int i = 0; i < K; ++i) {
+      if (i == k) continue;
+      const double f = L_(i, k);
+      if (f == 0.0) continue;
+      L_(i, k) = 0.0;
+      L_.row(i) -= f * L_.row(k);
+    }
+  }
+  for (int k = K - 1; k >= 0; --k)  // the row swaps, undone as column swaps of the inverse
+    if (pivot_row[k] != k) L_.col(k).swap(L_.col(pivot_row[k]));
+  have_operator_ = smallest > 1e-14 * largest && L_.allFinite();
+  if (have_operator_) inverse_ = L_;  // to column-major: SolveOperator runs down columns
 }
 
 template <int N>

@@ -5,16 +5,16 @@
 // when the inputs act through one direction (the robot's two motors share B's column) r = 1.
 //
 // Why it is fast: for n <= 8 every matrix lives on the stack, and the Newton (Lyapunov) operator
-// E -> Ac'E + E Ac, Ac = A - GP, is a dense n(n+1)/2 square system that is LU-factorised once and
+// E -> Ac'E + E Ac, Ac = A - GP, is a dense n(n+1)/2 square system that is inverted once and
 // then reused while it still contracts (a chord iteration): between consecutive updates the state
-// moves little, so one factorisation serves many updates and each update costs a residual and one
-// or two triangular solves. Why it is safe: a solution is accepted only when its relative residual
-// meets the tolerance and a Lyapunov certificate proves A - GP Hurwitz (P > 0 and
-// -(Ac'P + P Ac) > 0, two Cholesky factorisations); the stabilising solution is the only one with
-// that property, so an accepted P is the stabilising P to the residual's accuracy. Anything else
-// is a typed stop, and the caller falls back to the reference solver.
+// moves little, so one inversion serves many updates and each update costs two residuals and one
+// or two matrix-vector products. Why it is safe: a solution is accepted only when its relative
+// residual meets the tolerance and a Lyapunov certificate proves A - GP Hurwitz (P > 0 and
+// -(Ac'P + P Ac) > 0, by LDL' factorisations or, for the second, a bound from a diagonal Q); the
+// stabilising solution is the only one with that property, so an accepted P is the stabilising P
+// to the residual's accuracy. Anything else is a typed stop, and the caller falls back to the
+// reference solver.
 #include <Eigen/Core>
-#include <Eigen/LU>
 
 namespace nfoc {
 
@@ -95,10 +95,10 @@ class FixedCareSolver {
     return i <= j ? j * (j + 1) / 2 + i : i * (i + 1) / 2 + j;
   }
 
-  Matrix res_, AtP_, PGP_, Ac_, Pprev_, entry_, last_, saved_res_, saved_pgp_, work_;
+  Matrix res_, PA_, PGP_, Ac_, Pprev_, entry_, last_, saved_res_, saved_pgp_, work_;
   Factor PF_, saved_pf_;
-  OperatorMatrix L_;
-  Eigen::PartialPivLU<OperatorMatrix> lu_;
+  // The operator, then (in place) its inverse, row-major for Gauss-Jordan's row operations.
+  Eigen::Matrix<double, kUnknowns, kUnknowns, Eigen::RowMajor> L_;
   OperatorMatrix inverse_;
   Vector rhs_, tmp_;
   double res_norm_ = 0.0;  // ||res_||_F
