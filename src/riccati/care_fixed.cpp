@@ -25,8 +25,15 @@ template <int N>
 double FixedCareSolver<N>::Residual(const Matrix& A, const Factor& F, const Matrix& Q,
                                     double q_norm, const Matrix& P) {
   // P A rather than A'P: P is symmetric, so P A = (A'P)', and the product is then column axpys
-  // (vectorised) instead of dot products.
-  PA_.noalias() = P * A;
+  // (vectorised) instead of dot products, one per nonzero of A. A SDC A(x) is mostly structure
+  // (integrator chains): the robot's has 9 nonzeros of 25.
+  (void)A;  // its nonzeros are in a_nonzeros_, column by column (set up by Solve)
+  for (int j = 0; j < N; ++j) {
+    Eigen::Matrix<double, N, 1> column = Eigen::Matrix<double, N, 1>::Zero();
+    for (int k = a_column_start_[j]; k < a_column_start_[j + 1]; ++k)
+      column += a_nonzeros_[k].value * P.col(a_nonzeros_[k].row);
+    PA_.col(j) = column;
+  }
   // Column by column: fixed-size kernels whatever F's (runtime) rank; r = 1 for the robot.
   PF_.resize(N, F.cols());
   for (Eigen::Index c = 0; c < F.cols(); ++c) PF_.col(c).noalias() = P * F.col(c);
@@ -141,6 +148,13 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
   if (!A.allFinite() || !F.allFinite() || !Q.allFinite() || !P.allFinite())
     return stop(FixedCareStop::kNotFinite);
   const double q_norm = Q.norm();
+  int nonzeros = 0;
+  for (int j = 0; j < N; ++j) {
+    a_column_start_[j] = nonzeros;
+    for (int m = 0; m < N; ++m)
+      if (A(m, j) != 0.0) a_nonzeros_[nonzeros++] = {m, A(m, j)};
+  }
+  a_column_start_[N] = nonzeros;
   P = 0.5 * (P + P.transpose()).eval();
   entry_ = P;
 

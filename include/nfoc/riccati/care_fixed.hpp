@@ -102,6 +102,13 @@ class FixedCareSolver {
   OperatorMatrix inverse_;
   Vector rhs_, tmp_;
   double res_norm_ = 0.0;  // ||res_||_F
+  struct ANonzero {
+    int row;
+    double value;
+  };
+  // The nonzeros of the A being solved for, column j's in [a_column_start_[j], [j + 1]).
+  ANonzero a_nonzeros_[N * N];
+  int a_column_start_[N + 1] = {};
   bool have_operator_ = false;
   bool have_last_ = false;  // last_ holds the warm start of the last converged solve
   // Whether the last solve's extrapolated start beat the previous P: then only its residual is
