@@ -19,7 +19,7 @@ using WeightSchedule = std::function<void(const ConstVecRef& x, MatRef Q, MatRef
 
 /// Warm-started gain update: consecutive updates see nearby states, so the previous P is close to
 /// the new solution and a few Newton steps from it replace the Hamiltonian Schur solve. For
-/// n <= 8 that is FixedCareSolver (stack matrices, a Lyapunov operator factorised once and reused
+/// n <= 8 that is FixedCareSolver (stack matrices, a Lyapunov operator inverted once and reused
 /// while it contracts, a Lyapunov certificate of the closed loop); beyond, Newton-Kleinman steps
 /// on the reference workspace. Anything short of the tolerance (no certificate, no convergence in
 /// max_iterations, a non-finite input) falls back to the reference SolveCare.
@@ -27,8 +27,8 @@ struct WarmStartOptions {
   bool enabled = true;
   /// Accept the warm P when CareRelativeResidual(P) is at or below this.
   double residual_tolerance = 1e-12;
-  /// Correction steps allowed before falling back (each is one triangular solve of the packed
-  /// Lyapunov operator, or for n > 8 one Newton-Kleinman Lyapunov solve).
+  /// Correction steps allowed before falling back (each is one product with the inverse of the
+  /// packed Lyapunov operator, or for n > 8 one Newton-Kleinman Lyapunov solve).
   int max_iterations = 6;
 };
 
