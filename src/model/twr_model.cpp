@@ -27,6 +27,21 @@ TwrCoefficients::TwrCoefficients(const RobotParameters& p) {
   fw = p.fw;
 }
 
+TwrLagrangeConstants::TwrLagrangeConstants(const RobotParameters& p) {
+  // Parenthesised as the per-call expressions in Accelerations() and VoltagesToForces() were
+  // evaluated (left to right), so the values are the same bits.
+  const double n2Jm = p.n * p.n * p.Jm;
+  M11 = (2 * p.m + p.M) * p.R * p.R + 2 * p.Jw + 2 * n2Jm;
+  M22 = p.M * p.L * p.L + p.Jpsi + 2 * n2Jm;
+  M11M22 = M11 * M22;
+  two_n2Jm = 2 * n2Jm;
+  MLR = p.M * p.L * p.R;
+  MgL = p.M * p.g * p.L;
+  c = p.c();
+  two_d_fw = 2 * (p.d() + p.fw);
+  two_d = 2 * p.d();
+}
+
 Eigen::Vector2d VoltagesToForces(const RobotParameters& p, const ConstVecRef& x,
                                  const Eigen::Vector2d& v) {
   const double c = p.c(), d = p.d();
@@ -38,17 +53,14 @@ namespace {
 
 // Accelerations from the Lagrangian (Section 2.2) by solving the 2x2 mass-matrix system directly.
 // Written independently of the SDC expressions so that tests comparing the two mean something.
-Eigen::Vector2d Accelerations(const RobotParameters& p, double psi, double psi_dot, double F_theta,
-                              double F_psi) {
-  const double n2Jm = p.n * p.n * p.Jm;
+Eigen::Vector2d Accelerations(const TwrLagrangeConstants& q, double psi, double psi_dot,
+                              double F_theta, double F_psi) {
   const double s = std::sin(psi), co = std::cos(psi);
-  const double M11 = (2 * p.m + p.M) * p.R * p.R + 2 * p.Jw + 2 * n2Jm;
-  const double M12 = p.M * p.L * p.R * co - 2 * n2Jm;
-  const double M22 = p.M * p.L * p.L + p.Jpsi + 2 * n2Jm;
-  const double rhs1 = F_theta + p.M * p.L * p.R * s * psi_dot * psi_dot;
-  const double rhs2 = F_psi + p.M * p.g * p.L * s;
-  const double det = M11 * M22 - M12 * M12;
-  return {(M22 * rhs1 - M12 * rhs2) / det, (-M12 * rhs1 + M11 * rhs2) / det};
+  const double M12 = q.MLR * co - q.two_n2Jm;
+  const double rhs1 = F_theta + q.MLR * s * psi_dot * psi_dot;
+  const double rhs2 = F_psi + q.MgL * s;
+  const double det = q.M11M22 - M12 * M12;
+  return {(q.M22 * rhs1 - M12 * rhs2) / det, (-M12 * rhs1 + q.M11 * rhs2) / det};
 }
 
 struct StateTerms {
@@ -74,7 +86,7 @@ StateTerms Terms(const TwrCoefficients& k, const RobotParameters& p, double x3, 
 
 }  // namespace
 
-TwrForceModel::TwrForceModel(const RobotParameters& p) : p_(p), k_(p) {}
+TwrForceModel::TwrForceModel(const RobotParameters& p) : p_(p), k_(p), q_(p) {}
 
 void TwrForceModel::Factorise(const ConstVecRef& x, MatRef A, MatRef B) const {
   const StateTerms t = Terms(k_, p_, x(2), x(3));
@@ -93,7 +105,7 @@ void TwrForceModel::Factorise(const ConstVecRef& x, MatRef A, MatRef B) const {
 }
 
 void TwrForceModel::Dynamics(const ConstVecRef& x, const ConstVecRef& u, VecRef xdot) const {
-  const Eigen::Vector2d acc = Accelerations(p_, x(2), x(3), u(0), u(1));
+  const Eigen::Vector2d acc = Accelerations(q_, x(2), x(3), u(0), u(1));
   xdot << x(1), acc(0), x(3), acc(1);
 }
 
@@ -102,7 +114,7 @@ std::string TwrForceModel::StateName(Eigen::Index i) const {
   return names[i];
 }
 
-TwrModel::TwrModel(const RobotParameters& p) : p_(p), k_(p) {}
+TwrModel::TwrModel(const RobotParameters& p) : p_(p), k_(p), q_(p) {}
 
 void TwrModel::Factorise(const ConstVecRef& x, MatRef A, MatRef B) const {
   const StateTerms t = Terms(k_, p_, x(2), x(3));
@@ -130,8 +142,11 @@ void TwrModel::Factorise(const ConstVecRef& x, MatRef A, MatRef B) const {
 }
 
 void TwrModel::Dynamics(const ConstVecRef& x, const ConstVecRef& u, VecRef xdot) const {
-  const Eigen::Vector2d F = VoltagesToForces(p_, x, Eigen::Vector2d(u(0), u(1)));
-  const Eigen::Vector2d acc = Accelerations(p_, x(2), x(3), F(0), F(1));
+  // VoltagesToForces() with the gains hoisted (it divides twice per call for c and d).
+  const double vs = u(0) + u(1);
+  const double F_theta = q_.c * vs - q_.two_d_fw * x(1) + q_.two_d * x(3);
+  const double F_psi = -q_.c * vs + q_.two_d * (x(1) - x(3));
+  const Eigen::Vector2d acc = Accelerations(q_, x(2), x(3), F_theta, F_psi);
   xdot << x(1), acc(0), x(3), acc(1), x(0);
 }
 

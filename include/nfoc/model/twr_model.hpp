@@ -23,6 +23,22 @@ struct TwrCoefficients {
   double c, d, fw;
 };
 
+/// The state-independent parts of the Lagrangian form the models' Dynamics() evaluates (mass
+/// matrix, gravity and Coriolis factors, voltage-to-force gains), computed once: Dynamics() runs
+/// four times a simulation step. Each is the subexpression the per-call formula had, in the same
+/// order of operations, so hoisting them changed no bit of any trajectory.
+struct TwrLagrangeConstants {
+  explicit TwrLagrangeConstants(const RobotParameters& p);
+  double M11, M22;  ///< mass-matrix diagonal
+  double M11M22;    ///< M11 M22, the constant part of its determinant
+  double two_n2Jm;  ///< 2 n^2 Jm: M12 = MLR cos(psi) - two_n2Jm
+  double MLR;       ///< M L R (Coriolis: MLR sin(psi) psi_dot^2)
+  double MgL;       ///< M g L (gravity: MgL sin(psi))
+  double c;         ///< RobotParameters::c()
+  double two_d_fw;  ///< 2 (d + fw)
+  double two_d;     ///< 2 d
+};
+
 /// Generalised forces (F_theta, F_psi) produced by motor voltages (v1, v2) at state x
 /// (Section 2.3, after Yamamoto 2009). Only x2 and x4 are read.
 Eigen::Vector2d VoltagesToForces(const RobotParameters& p, const ConstVecRef& x,
@@ -42,6 +58,7 @@ class TwrForceModel final : public SdcPlant {
  private:
   RobotParameters p_;
   TwrCoefficients k_;
+  TwrLagrangeConstants q_;
 };
 
 /// Eq. (3): five states (x5' = x1), the two motor voltages (v1, v2) as inputs. The flagship plant.
@@ -68,6 +85,7 @@ class TwrModel final : public SdcPlant {
  private:
   RobotParameters p_;
   TwrCoefficients k_;
+  TwrLagrangeConstants q_;
 };
 
 }  // namespace nfoc
