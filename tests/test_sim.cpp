@@ -238,5 +238,121 @@ TEST_F(TwrRuns, AdaptiveAndRk4AgreeOnASmoothRun) {
   EXPECT_GT(diff, 0.0);  // they are different schemes
 }
 
+// Record::kSummary keeps no trajectory but must give a RunTwr the same metrics and verdict, to
+// the bit, as the trajectory does: sweeps run on the summary, `nfoc simulate --csv` on the
+// trajectory, and a sweep's cell must mean what a single run says.
+void ExpectSameRun(const TwrRunResult& full, const TwrRunResult& light) {
+  EXPECT_EQ(light.sim.trajectory.size(), 0);
+  EXPECT_EQ(light.sim.summary.samples, full.sim.trajectory.size());
+  EXPECT_EQ(light.sim.status, full.sim.status);
+  EXPECT_EQ(light.sim.reason, full.sim.reason);
+  EXPECT_EQ(light.sim.stop_time, full.sim.stop_time);
+  EXPECT_EQ(light.sim.control_updates, full.sim.control_updates);
+  EXPECT_EQ(light.stable, full.stable);
+  EXPECT_EQ(light.verdict, full.verdict);
+  const TwrMetrics &a = full.metrics, &b = light.metrics;
+  EXPECT_EQ(b.peak_voltage_V, a.peak_voltage_V);
+  EXPECT_EQ(b.peak_pitch_rate_deg_s, a.peak_pitch_rate_deg_s);
+  EXPECT_EQ(b.peak_pitch_deg, a.peak_pitch_deg);
+  EXPECT_EQ(b.pitch_settling_time_s, a.pitch_settling_time_s);
+  EXPECT_EQ(b.theta_settling_time_s, a.theta_settling_time_s);
+  EXPECT_EQ(b.settling_time_s, a.settling_time_s);
+  ASSERT_EQ(b.final_state.size(), a.final_state.size());
+  for (Eigen::Index i = 0; i < a.final_state.size(); ++i)
+    EXPECT_EQ(b.final_state(i), a.final_state(i)) << i;
+  // The last sample, and the basin's "last time |psi| >= 1 deg", from the trajectory.
+  const Trajectory& tr = full.sim.trajectory;
+  const Eigen::Index last = tr.size() - 1;
+  for (Eigen::Index i = 0; i < tr.u.rows(); ++i)
+    EXPECT_EQ(light.sim.summary.last_u(i), tr.u(i, last));
+  for (Eigen::Index i = 0; i < tr.v.rows(); ++i)
+    EXPECT_EQ(light.sim.summary.last_v(i), tr.v(i, last));
+  Eigen::Index above = -1;
+  for (Eigen::Index k = last; k >= 0 && above < 0; --k)
+    if (std::abs(tr.x(2, k)) >= StabilityCriterion{}.final_pitch_deg * kDegToRad) above = k;
+  ASSERT_EQ(light.sim.summary.rows.size(), 2u);
+  EXPECT_EQ(light.sim.summary.rows[1].last_at_or_above, above);
+}
+
+TEST_F(TwrRuns, SummaryRecordGivesTheTrajectorysMetricsExactly) {
+  struct Case {
+    ControllerKind kind;
+    double pitch_deg, dt, duration;
+    Integrator integrator;
+  };
+  const Case cases[] = {
+      {ControllerKind::kLoc, 60.0, 1e-4, 10.0, Integrator::kRk4},   // `nfoc simulate` target
+      {ControllerKind::kNfoc, 60.0, 1e-3, 10.0, Integrator::kRk4},  // the paper's run
+      {ControllerKind::kLoc, 80.0, 1e-3, 10.0, Integrator::kRk4},   // diverges at 0.07 s
+      {ControllerKind::kNfoc, 100.0, 1e-3, 10.0, Integrator::kRk4},
+      {ControllerKind::kLoc, 30.0, 1e-3, 0.02, Integrator::kRk4},  // 21 samples: the head
+      {ControllerKind::kNfoc, 30.0, 1e-3, 1.0, Integrator::kAdaptive},
+  };
+  bool diverged = false;
+  for (const Case& c : cases) {
+    SCOPED_TRACE(::testing::Message()
+                 << (c.kind == ControllerKind::kLoc ? "loc " : "nfoc ") << c.pitch_deg
+                 << " deg, dt " << c.dt << ", " << ToString(c.integrator));
+    ControllerDesign d = DesignTwrController(c.kind, model, TwrWeights{});
+    ASSERT_TRUE(d.controller);
+    TwrRunOptions o;
+    o.pitch_deg = c.pitch_deg;
+    o.sim.dt = c.dt;
+    o.sim.duration = c.duration;
+    o.sim.integrator = c.integrator;
+    const TwrRunResult full = RunTwr(model, *d.controller, o);
+    o.sim.record = Record::kSummary;
+    const TwrRunResult light = RunTwr(model, *d.controller, o);
+    ExpectSameRun(full, light);
+    diverged |= full.sim.status == RunStatus::kDiverged;
+  }
+  EXPECT_TRUE(diverged) << "the cases must include a diverging run";
+}
+
+TEST(Simulate, SummaryOptionsAreValidated) {
+  DoubleIntegrator d;
+  LinearPlant plant(d.A, d.B);
+  LinearController c(d.K, CareSummary{});
+  SimulationOptions o;
+  o.record = Record::kSummary;
+  o.summary_rows = {0, 2};  // the plant has two states
+  EXPECT_THROW(Simulate(plant, c, d.x0, o), InputError);
+  o.summary_rows = {0};
+  o.summary_thresholds = {1.0, 2.0};
+  EXPECT_THROW(Simulate(plant, c, d.x0, o), InputError);
+  o.summary_thresholds = {};
+  o.settling_band_fraction = 0.0;
+  EXPECT_THROW(Simulate(plant, c, d.x0, o), InputError);
+  o.settling_band_fraction = 1.5;
+  EXPECT_THROW(Simulate(plant, c, d.x0, o), InputError);
+}
+
+TEST(Simulate, SummaryOfAFailedRunIsItsTrajectorysPeaksAndLastSample) {
+  DoubleIntegrator d;
+  LinearPlant plant(d.A, d.B);
+  SimulationOptions o;
+  o.dt = 0.01;
+  o.duration = 1.0;
+  FailingController c1(5);
+  const SimulationResult full = Simulate(plant, c1, d.x0, o);
+  o.record = Record::kSummary;
+  o.summary_rows = {1};
+  o.summary_thresholds = {0.0};
+  FailingController c2(5);
+  const SimulationResult light = Simulate(plant, c2, d.x0, o);
+  EXPECT_EQ(light.status, RunStatus::kControlFailed);
+  EXPECT_EQ(light.stop_time, full.stop_time);
+  const Trajectory& tr = full.trajectory;
+  const SimulationSummary& s = light.summary;
+  ASSERT_EQ(s.samples, tr.size());
+  for (Eigen::Index i = 0; i < 2; ++i)
+    EXPECT_EQ(s.peak_abs_x(i), tr.x.row(i).cwiseAbs().maxCoeff()) << i;
+  EXPECT_EQ(s.peak_abs_v, tr.v.cwiseAbs().maxCoeff());
+  EXPECT_EQ(s.last_x, tr.x.col(tr.size() - 1));
+  EXPECT_EQ(s.last_u(0), 0.0);  // the failed step's control was never applied
+  EXPECT_EQ(s.rows[0].head, tr.x.row(1).transpose());
+  EXPECT_EQ(s.rows[0].last_at_or_above, tr.size() - 1);
+}
+
 }  // namespace
 }  // namespace nfoc

@@ -52,6 +52,8 @@ Command AddSimulate(CLI::App& app) {
     run.reference_deg = o->reference_deg;
     run.sim.dt = o->dt;
     run.sim.duration = o->duration;
+    // The summary has all the report needs; only --csv needs every sample (8 MB at 1e5 steps).
+    run.sim.record = o->csv.empty() ? Record::kSummary : Record::kTrajectory;
     if (o->integrator == "rk4")
       run.sim.integrator = Integrator::kRk4;
     else if (o->integrator == "adaptive")

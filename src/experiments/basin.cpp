@@ -63,6 +63,7 @@ BasinCell RunBasinCell(TwrExperiment& experiment, const BasinOptions& options, d
   TwrRunOptions run = options.run;
   run.pitch_deg = pitch_deg;
   run.pitch_rate_deg_s = pitch_rate_deg_s;
+  run.sim.record = Record::kSummary;  // a cell needs the last time |psi| >= 1 deg, not x, u, v
   auto* nfoc = dynamic_cast<NfocController*>(&experiment.controller());
   const long fallbacks_before = nfoc ? nfoc->warm_fallbacks() : 0;
   const TwrRunResult r = experiment.Run(run);
@@ -72,15 +73,13 @@ BasinCell RunBasinCell(TwrExperiment& experiment, const BasinOptions& options, d
   c.stop_time_s = r.sim.stop_time;
   c.fallbacks = nfoc ? nfoc->warm_fallbacks() - fallbacks_before : 0;
   if (r.stable) {
-    const Trajectory& tr = r.sim.trajectory;
-    const double band = run.criterion.final_pitch_deg * kDegToRad;
-    Eigen::Index last = -1;
-    for (Eigen::Index k = tr.size() - 1; k >= 0; --k)
-      if (std::abs(tr.x(2, k)) >= band) {
-        last = k;
-        break;
-      }
-    c.settle_time_s = last < 0 ? 0.0 : tr.t(std::min<Eigen::Index>(last + 1, tr.size() - 1));
+    // The last sample with |psi| >= final_pitch_deg (RunTwr's threshold on summary row 1);
+    // sample k is at k dt exactly, as Trajectory::t(k) was.
+    const Eigen::Index last = r.sim.summary.rows[1].last_at_or_above;
+    const Eigen::Index size = r.sim.summary.samples;
+    c.settle_time_s =
+        last < 0 ? 0.0
+                 : static_cast<double>(std::min<Eigen::Index>(last + 1, size - 1)) * run.sim.dt;
   }
   return c;
 }

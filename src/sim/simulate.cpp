@@ -1,6 +1,8 @@
 #include "nfoc/sim/simulate.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include <fmt/format.h>
@@ -16,6 +18,16 @@ const char* ToString(Integrator integrator) {
       return "rk4";
     case Integrator::kAdaptive:
       return "adaptive";
+  }
+  return "unknown";
+}
+
+const char* ToString(Record record) {
+  switch (record) {
+    case Record::kTrajectory:
+      return "trajectory";
+    case Record::kSummary:
+      return "summary";
   }
   return "unknown";
 }
@@ -45,12 +57,32 @@ void SimulationOptions::Validate() const {
   internal::RequirePositive("relative_tolerance", relative_tolerance);
   internal::RequirePositive("absolute_tolerance", absolute_tolerance);
   internal::RequirePositive("state_limit", state_limit);
+  internal::RequirePositive("settling_band_fraction", settling_band_fraction);
+  if (settling_band_fraction > 1.0)
+    throw InputError("settling_band_fraction",
+                     fmt::format("must be at most 1, got {}", settling_band_fraction));
+  if (!summary_thresholds.empty() && summary_thresholds.size() != summary_rows.size())
+    throw InputError("summary_thresholds",
+                     fmt::format("has {} entries for {} summary rows", summary_thresholds.size(),
+                                 summary_rows.size()));
+  for (double v : summary_thresholds)
+    if (std::isnan(v)) throw InputError("summary_thresholds", "must not be NaN");
 }
 
 namespace {
 
 // Stops a run: returns false and fills status/reason when x or u is unusable.
 bool CheckState(const SimulationOptions& options, const Eigen::VectorXd& x, SimulationResult& r) {
+  // Every step passes: one pass says x is finite and within state_limit (a NaN fails the
+  // comparison, and state_limit is finite), leaving only the bounds; failures take the full path
+  // below, which names the first test failed.
+  bool within = true;
+  for (Eigen::Index i = 0; i < x.size(); ++i) within &= std::abs(x(i)) <= options.state_limit;
+  if (within) {
+    for (const auto& b : options.divergence_bounds)
+      if (std::abs(x(b.index)) > b.limit) within = false;
+    if (within) return true;
+  }
   if (!x.allFinite()) {
     r.status = RunStatus::kNonFinite;
     r.reason = "the state became non-finite";
@@ -79,6 +111,106 @@ void ControlFailed(const Controller& c, SimulationResult& r) {
 
 struct StopRun {};  // thrown inside the odeint callbacks only, caught below
 
+// Keeps the samples options.record asks for, in buffers sized once (no allocation per step).
+// Sample(k, x, u) records x_k, the control applied from t_k and its physical input; each sample
+// is recorded once, in time order (the summary's peaks fold them as they come).
+class Recorder {
+ public:
+  Recorder(const SdcPlant& plant, const SimulationOptions& options, Eigen::Index steps,
+           SimulationResult& r)
+      : plant_(plant), dt_(options.dt), full_(options.record == Record::kTrajectory), r_(r) {
+    const Eigen::Index n = plant.state_dim(), m = plant.input_dim();
+    const Eigen::Index mv = plant.physical_input_dim();
+    // Written sample by sample, never zeroed first: a zero fill would touch 8 MB twice.
+    if (full_) {
+      Trajectory& tr = r.trajectory;
+      tr.t.resize(steps + 1);
+      tr.x.resize(n, steps + 1);
+      tr.u.resize(m, steps + 1);
+      tr.v.resize(mv, steps + 1);
+      return;
+    }
+    SimulationSummary& s = r.summary;
+    rows_ = options.summary_rows;
+    thresholds_ = options.summary_thresholds;
+    thresholds_.resize(rows_.size(), std::numeric_limits<double>::infinity());
+    fraction_ = options.settling_band_fraction;
+    s.rows.resize(rows_.size());
+    for (SummaryRow& row : s.rows) row.head.resize(std::min(steps + 1, kSummaryHead));
+    s.peak_abs_x.resize(n);
+    s.last_x.resize(n);
+    s.last_u.resize(m);
+    s.last_v.resize(mv);
+  }
+
+  void Sample(Eigen::Index k, const Eigen::VectorXd& x, const Eigen::VectorXd& u) {
+    if (full_) {
+      Trajectory& tr = r_.trajectory;
+      tr.t(k) = static_cast<double>(k) * dt_;
+      tr.x.col(k) = x;
+      tr.u.col(k) = u;
+      plant_.PhysicalInput(x, u, tr.v.col(k));
+      return;
+    }
+    SimulationSummary& s = r_.summary;
+    s.last_x = x;
+    s.last_u = u;
+    plant_.PhysicalInput(x, u, s.last_v);
+    for (std::size_t j = 0; j < rows_.size(); ++j) {
+      const Eigen::Index i = rows_[j];
+      const double a = std::abs(x(i));
+      SummaryRow& row = s.rows[j];
+      if (k < row.head.size()) row.head(k) = x(i);
+      // A new peak moves the band: only this sample and later ones can still be the last
+      // outside it (an infinite peak has nothing outside).
+      if (first_ || s.peak_abs_x(i) < a)
+        row.last_outside_band = a > fraction_ * a ? k : -1;
+      else if (a > fraction_ * s.peak_abs_x(i))
+        row.last_outside_band = k;
+      if (a >= thresholds_[j]) row.last_at_or_above = k;
+    }
+    // Eigen's maxCoeff() fold over the trajectory: res = max(res, next) from the first sample
+    // on, so the peaks are the same bits.
+    for (Eigen::Index i = 0; i < x.size(); ++i) {
+      const double a = std::abs(x(i));
+      s.peak_abs_x(i) = first_ ? a : std::max(s.peak_abs_x(i), a);
+    }
+    for (Eigen::Index i = 0; i < s.last_v.size(); ++i) {
+      const double a = std::abs(s.last_v(i));
+      s.peak_abs_v = first_ && i == 0 ? a : std::max(s.peak_abs_v, a);
+    }
+    first_ = false;
+  }
+
+  // Trims the record to samples 0..last. Callers then `return r;`, which moves the (possibly
+  // 1e8-sample) trajectory; a lambda returning r would copy it.
+  void Finish(Eigen::Index last) {
+    if (full_) {
+      Trajectory& tr = r_.trajectory;
+      tr.t.conservativeResize(last + 1);
+      tr.x.conservativeResize(Eigen::NoChange, last + 1);
+      tr.u.conservativeResize(Eigen::NoChange, last + 1);
+      tr.v.conservativeResize(Eigen::NoChange, last + 1);
+      r_.stop_time = tr.t(last);
+      return;
+    }
+    SimulationSummary& s = r_.summary;
+    s.samples = last + 1;
+    for (SummaryRow& row : s.rows) row.head.conservativeResize(std::min(last + 1, row.head.size()));
+    r_.stop_time = static_cast<double>(last) * dt_;  // = Trajectory::t(last)
+  }
+
+ private:
+  const SdcPlant& plant_;
+  const double dt_;
+  const bool full_;
+  SimulationResult& r_;
+  std::vector<Eigen::Index> rows_;
+  std::vector<double> thresholds_;
+  double fraction_ = 0.0;
+  bool first_ = true;
+};
+
 }  // namespace
 
 SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const ConstVecRef& x0,
@@ -90,53 +222,45 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
   if (controller.state_dim() != n || controller.input_dim() != m)
     throw InputError("controller", "dimensions do not match the plant");
 
+  for (Eigen::Index i : options.summary_rows)
+    if (options.record == Record::kSummary && (i < 0 || i >= n))
+      throw InputError("summary_rows",
+                       fmt::format("index {} is not a state index (0 to {})", i, n - 1));
+
   controller.Reset();  // a run depends on its own inputs, not on what this controller ran before
   const auto steps = static_cast<Eigen::Index>(std::llround(options.duration / options.dt));
   SimulationResult r;
-  Trajectory& tr = r.trajectory;
-  tr.t.resize(steps + 1);
-  tr.x.resize(n, steps + 1);
-  tr.u.setZero(m, steps + 1);
-  const Eigen::Index mv = plant.physical_input_dim();
-  tr.v.setZero(mv, steps + 1);
+  Recorder rec(plant, options, steps, r);
+  // A sample whose control was never applied (the run stopped there) records u = 0.
+  const Eigen::VectorXd no_u = Eigen::VectorXd::Zero(m);
 
   Eigen::VectorXd x = x0, u(m);
   Eigen::Index k = 0;
-  tr.t(0) = 0.0;
-  tr.x.col(0) = x;
-  // Trims the trajectory to the samples recorded. Callers then `return r;`, which moves the
-  // (possibly 1e8-sample) trajectory; a lambda returning r would copy it.
-  auto finish = [&](Eigen::Index last) {
-    tr.t.conservativeResize(last + 1);
-    tr.x.conservativeResize(n, last + 1);
-    tr.u.conservativeResize(m, last + 1);
-    for (Eigen::Index k = 0; k <= last; ++k)
-      plant.PhysicalInput(tr.x.col(k), tr.u.col(k), tr.v.col(k));
-    tr.v.conservativeResize(mv, last + 1);
-    r.stop_time = tr.t(last);
-  };
   if (!CheckState(options, x, r)) {
-    finish(0);
+    rec.Sample(0, x, no_u);
+    rec.Finish(0);
     return r;
   }
 
   if (options.integrator == Integrator::kRk4) {
     const double h = options.dt;
-    Eigen::VectorXd k1(n), k2(n), k3(n), k4(n), xs(n);
+    Eigen::VectorXd k1(n), k2(n), k3(n), k4(n), xs(n), u_before(m);
     for (k = 0; k < steps; ++k) {
       if (!controller.Compute(x, u)) {
         ControlFailed(controller, r);
-        finish(k);
+        rec.Sample(k, x, no_u);
+        rec.Finish(k);
         return r;
       }
       ++r.control_updates;
       if (!u.allFinite()) {
         r.status = RunStatus::kNonFinite;
         r.reason = "the control became non-finite";
-        finish(k);
+        rec.Sample(k, x, no_u);
+        rec.Finish(k);
         return r;
       }
-      tr.u.col(k) = u;
+      rec.Sample(k, x, u);
       plant.Dynamics(x, u, k1);
       xs = x + 0.5 * h * k1;
       plant.Dynamics(xs, u, k2);
@@ -145,16 +269,20 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
       xs = x + h * k3;
       plant.Dynamics(xs, u, k4);
       x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-      tr.t(k + 1) = static_cast<double>(k + 1) * h;
-      tr.x.col(k + 1) = x;
       if (!CheckState(options, x, r)) {
-        finish(k + 1);
+        rec.Sample(k + 1, x, no_u);
+        rec.Finish(k + 1);
         return r;
       }
     }
-    tr.u.col(steps) = tr.u.col(steps > 0 ? steps - 1 : 0);
-    if (controller.Compute(x, u) && u.allFinite()) tr.u.col(steps) = u;
-    finish(steps);
+    // The last sample repeats the last control unless the law gives a usable one there
+    // (Compute may write u before failing, hence the copy).
+    u_before = u;
+    if (controller.Compute(x, u) && u.allFinite())
+      rec.Sample(steps, x, u);
+    else
+      rec.Sample(steps, x, u_before);
+    rec.Finish(steps);
     return r;
   }
 
@@ -180,10 +308,16 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
     if (idx > steps || idx <= recorded) return;
     recorded = idx;
     xs = Eigen::Map<const Eigen::VectorXd>(y.data(), n);
-    tr.t(idx) = static_cast<double>(idx) * options.dt;
-    tr.x.col(idx) = xs;
-    if (!CheckState(options, xs, r)) throw StopRun{};
-    if (controller.Compute(xs, u)) tr.u.col(idx) = u;
+    if (!CheckState(options, xs, r)) {
+      rec.Sample(idx, xs, no_u);
+      throw StopRun{};
+    }
+    rec.Sample(idx, xs, controller.Compute(xs, u) ? u : no_u);
+  };
+  // Sample 0 is the observer's first; a run stopped before that records x0 alone.
+  auto finish = [&] {
+    if (recorded < 0) rec.Sample(0, x, no_u);
+    rec.Finish(std::max<Eigen::Index>(recorded, 0));
   };
   try {
     auto stepper = odeint::make_controlled(options.absolute_tolerance, options.relative_tolerance,
@@ -195,15 +329,15 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
       r.status = RunStatus::kNonFinite;
       r.reason = "the state became non-finite";
     }
-    finish(std::max<Eigen::Index>(recorded, 0));
+    finish();
     return r;
   } catch (const odeint::step_adjustment_error& e) {
     r.status = RunStatus::kDiverged;
     r.reason = fmt::format("adaptive integrator could not meet its tolerance: {}", e.what());
-    finish(std::max<Eigen::Index>(recorded, 0));
+    finish();
     return r;
   }
-  finish(std::max<Eigen::Index>(recorded, 0));
+  finish();
   return r;
 }
 

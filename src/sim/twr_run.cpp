@@ -1,6 +1,7 @@
 #include "nfoc/sim/twr_run.hpp"
 
 #include <cmath>
+#include <limits>
 
 #include <fmt/format.h>
 
@@ -23,12 +24,15 @@ std::string StabilityCriterion::Describe() const {
 
 namespace {
 
-// Last time |signal| exceeds band, or nullopt when it is still outside at the end.
-std::optional<double> SettlingTime(const Eigen::VectorXd& t, const Eigen::VectorXd& signal,
-                                   bool completed) {
+constexpr double kSettlingBand = 0.02;  // of the peak; TwrMetrics says why
+
+// Last time |signal| exceeds band, or nullopt when it is still outside at the end. t(k) is the
+// time of sample k.
+template <typename Time>
+std::optional<double> SettlingTime(const Time& t, const Eigen::VectorXd& signal, bool completed) {
   const double peak = signal.cwiseAbs().maxCoeff();
   if (peak == 0.0) return 0.0;
-  const double band = 0.02 * peak;
+  const double band = kSettlingBand * peak;
   for (Eigen::Index k = signal.size() - 1; k >= 0; --k) {
     if (std::abs(signal(k)) > band) {
       if (k == signal.size() - 1 || !completed) return std::nullopt;
@@ -36,6 +40,20 @@ std::optional<double> SettlingTime(const Eigen::VectorXd& t, const Eigen::Vector
     }
   }
   return 0.0;
+}
+
+// SettlingTime() of summary row @p j (state i) of a Record::kSummary run: the same answer
+// from the row's last sample outside the band, or from its head when the run is that short.
+template <typename Time>
+std::optional<double> SettlingTime(const Time& t, const SimulationSummary& s, std::size_t j,
+                                   Eigen::Index i, bool completed) {
+  const SummaryRow& row = s.rows[j];
+  if (s.samples <= kSummaryHead) return SettlingTime(t, row.head, completed);
+  if (s.peak_abs_x(i) == 0.0) return 0.0;
+  const Eigen::Index k = row.last_outside_band;
+  if (k < 0) return 0.0;
+  if (k == s.samples - 1 || !completed) return std::nullopt;
+  return t(k + 1);
 }
 
 }  // namespace
@@ -55,22 +73,41 @@ TwrRunResult RunTwr(const SdcPlant& plant, Controller& controller, const TwrRunO
   x0(3) = options.pitch_rate_deg_s * kDegToRad;
 
   SimulationOptions sim = options.sim;
+  if (sim.record == Record::kSummary) {
+    sim.summary_rows = {0, 2};  // theta - r, psi
+    sim.summary_thresholds = {std::numeric_limits<double>::infinity(),
+                              options.criterion.final_pitch_deg * kDegToRad};
+    sim.settling_band_fraction = kSettlingBand;
+  }
   sim.divergence_bounds.push_back(
       {2, options.criterion.max_pitch_deg * kDegToRad,
        fmt::format("|psi| exceeded {:g} deg", options.criterion.max_pitch_deg)});
   result.sim = Simulate(plant, controller, x0, sim);
 
-  const Trajectory& tr = result.sim.trajectory;
   const bool completed = result.sim.status == RunStatus::kCompleted;
   TwrMetrics& mt = result.metrics;
-  mt.peak_voltage_V = tr.v.size() ? tr.v.cwiseAbs().maxCoeff() : 0.0;
-  mt.peak_pitch_rate_deg_s = tr.x.row(3).cwiseAbs().maxCoeff() * kRadToDeg;
-  mt.peak_pitch_deg = tr.x.row(2).cwiseAbs().maxCoeff() * kRadToDeg;
-  mt.pitch_settling_time_s = SettlingTime(tr.t, tr.x.row(2).transpose(), completed);
-  mt.theta_settling_time_s = SettlingTime(tr.t, tr.x.row(0).transpose(), completed);
+  if (sim.record == Record::kTrajectory) {
+    const Trajectory& tr = result.sim.trajectory;
+    mt.peak_voltage_V = tr.v.size() ? tr.v.cwiseAbs().maxCoeff() : 0.0;
+    mt.peak_pitch_rate_deg_s = tr.x.row(3).cwiseAbs().maxCoeff() * kRadToDeg;
+    mt.peak_pitch_deg = tr.x.row(2).cwiseAbs().maxCoeff() * kRadToDeg;
+    const auto t = [&](Eigen::Index k) { return tr.t(k); };
+    mt.pitch_settling_time_s = SettlingTime(t, tr.x.row(2).transpose(), completed);
+    mt.theta_settling_time_s = SettlingTime(t, tr.x.row(0).transpose(), completed);
+    mt.final_state = tr.x.col(tr.size() - 1);
+  } else {
+    // The same quantities from the summary (simulate.hpp says why they are the same bits).
+    const SimulationSummary& s = result.sim.summary;
+    mt.peak_voltage_V = s.peak_abs_v;
+    mt.peak_pitch_rate_deg_s = s.peak_abs_x(3) * kRadToDeg;
+    mt.peak_pitch_deg = s.peak_abs_x(2) * kRadToDeg;
+    const auto t = [&](Eigen::Index k) { return static_cast<double>(k) * sim.dt; };
+    mt.pitch_settling_time_s = SettlingTime(t, s, 1, 2, completed);
+    mt.theta_settling_time_s = SettlingTime(t, s, 0, 0, completed);
+    mt.final_state = s.last_x;
+  }
   if (mt.pitch_settling_time_s && mt.theta_settling_time_s)
     mt.settling_time_s = std::max(*mt.pitch_settling_time_s, *mt.theta_settling_time_s);
-  mt.final_state = tr.x.col(tr.size() - 1);
   mt.final_state(0) += result.reference_rad;
 
   const double psi_end = std::abs(mt.final_state(2)) * kRadToDeg;

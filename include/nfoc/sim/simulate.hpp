@@ -26,6 +26,17 @@ enum class RunStatus {
 };
 const char* ToString(RunStatus status);
 
+/// What a run keeps of its samples.
+enum class Record {
+  kTrajectory,  ///< every sample of t, x, u, v in SimulationResult::trajectory
+  /// No trajectory: SimulationResult::summary only (peaks, the last sample, and for the states
+  /// in SimulationOptions::summary_rows what settling times need), O(1) memory a run. For
+  /// sweeps and metrics: a 5-state, 2-input trajectory is 80 bytes a sample, and on this VM
+  /// its page faults were a third of a 1e5-step run.
+  kSummary,
+};
+const char* ToString(Record record);
+
 /// |x(index)| > limit stops the run as diverged.
 struct DivergenceBound {
   Eigen::Index index = 0;
@@ -42,8 +53,17 @@ struct SimulationOptions {
   std::vector<DivergenceBound> divergence_bounds;
   /// Any |x_i| above this is divergence whatever the bounds say (keeps runs finite).
   double state_limit = 1e12;
+  Record record = Record::kTrajectory;
+  /// kSummary only: the state indices followed (SimulationSummary::rows), each in
+  /// [0, state_dim); Simulate() rejects others.
+  std::vector<Eigen::Index> summary_rows;
+  /// kSummary only: empty, or one threshold per summary row (SummaryRow::last_at_or_above).
+  std::vector<double> summary_thresholds;
+  /// kSummary only: the settling band as a fraction of a row's peak (SummaryRow), in (0, 1].
+  double settling_band_fraction = 0.02;
 
-  /// @throws InputError naming the field (dt, duration, tolerances) when out of range.
+  /// @throws InputError naming the field (dt, duration, tolerances, settling_band_fraction,
+  /// summary_thresholds) when out of range.
   void Validate() const;
 };
 
@@ -57,15 +77,46 @@ struct Trajectory {
   Eigen::Index size() const { return t.size(); }
 };
 
+/// What a Record::kSummary run keeps of state x_i, i = summary_rows[j]: what a settling time
+/// needs, without the series. Sample k is at t_k = k dt exactly (as Trajectory::t).
+struct SummaryRow {
+  /// The last k with |x_i(t_k)| > settling_band_fraction * peak_abs_x(i), the band set by the
+  /// peak of the whole run (tracked exactly: after the last new peak the band no longer moves,
+  /// and the peak sample itself is outside it); -1 when there is none.
+  Eigen::Index last_outside_band = -1;
+  /// The last k with |x_i(t_k)| >= summary_thresholds[j]; -1 when none or no threshold.
+  Eigen::Index last_at_or_above = -1;
+  /// x_i(t_k) for the first min(samples, kSummaryHead) samples. A run that short can be
+  /// evaluated from it exactly as from a trajectory, whatever Eigen's maxCoeff() does with a
+  /// non-finite value in its first packets.
+  Eigen::VectorXd head;
+};
+inline constexpr Eigen::Index kSummaryHead = 64;
+
+/// What a Record::kSummary run keeps. Peaks fold the samples in time order as
+/// std::max(peak, |value|), as Eigen's maxCoeff() over a trajectory row does, so they are its
+/// bits; a non-finite last sample (a run stopped as kNonFinite) is ignored by both.
+struct SimulationSummary {
+  Eigen::Index samples = 0;      ///< samples reached (the trajectory's size)
+  std::vector<SummaryRow> rows;  ///< rows[j] follows x_i, i = summary_rows[j]
+  Eigen::VectorXd peak_abs_x;    ///< peak_abs_x(i) = max over k of |x_i(t_k)|
+  /// max over k and i of |v_i(t_k)|; 0 without v. Equal to maxCoeff() over Trajectory::v when
+  /// v(t_0) is finite (it is for finite x0 unless PhysicalInput() makes NaN of finite input).
+  double peak_abs_v = 0.0;
+  Eigen::VectorXd last_x, last_u, last_v;  ///< the last sample, as Trajectory's last column
+};
+
 struct SimulationResult {
   RunStatus status = RunStatus::kCompleted;
   std::string reason;      ///< empty when completed
   double stop_time = 0.0;  ///< last recorded time
   long control_updates = 0;
-  Trajectory trajectory;  ///< only the samples reached
+  Trajectory trajectory;      ///< only the samples reached; empty unless Record::kTrajectory
+  SimulationSummary summary;  ///< empty unless Record::kSummary
 };
 
-/// @throws InputError when options are invalid or x0 has the wrong size.
+/// @throws InputError when options are invalid, x0 has the wrong size or a summary row is out of
+/// range.
 SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const ConstVecRef& x0,
                           const SimulationOptions& options);
 

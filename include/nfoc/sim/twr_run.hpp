@@ -26,7 +26,12 @@ struct TwrRunOptions {
   double pitch_deg = 0.0;         ///< initial x3
   double pitch_rate_deg_s = 0.0;  ///< initial x4
   double reference_deg = 0.0;     ///< wheel-angle reference r (Figure 3: 360)
-  SimulationOptions sim;          ///< divergence bounds are added from the criterion
+  /// Divergence bounds are added from the criterion. With sim.record == Record::kSummary the
+  /// run keeps no trajectory and RunTwr sets the summary options: sim.summary.rows[0] follows
+  /// theta - r, rows[1] psi, whose last_at_or_above is the last sample with |psi| >=
+  /// criterion.final_pitch_deg. The metrics and verdict are the same, bit for bit, as with
+  /// Record::kTrajectory.
+  SimulationOptions sim;
   StabilityCriterion criterion;
 };
 
@@ -45,7 +50,7 @@ struct TwrMetrics {
 };
 
 struct TwrRunResult {
-  SimulationResult sim;  ///< trajectory in error coordinates: x1 is theta - r
+  SimulationResult sim;  ///< trajectory or summary in error coordinates: x1 is theta - r
   TwrMetrics metrics;
   bool stable = false;
   std::string verdict;  ///< why stable or not, in words
