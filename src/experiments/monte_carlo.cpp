@@ -154,6 +154,7 @@ MonteCarloRun RunPlant(const MonteCarloOptions& o, const RobotSpec& plant, std::
   MeasuredController measured(e->controller(), o.measurement, noise_seed);
   TwrRunOptions run = o.run;
   run.pitch_deg = pitch_deg;
+  run.sim.record = Record::kSummary;  // metrics and verdict only, no trajectory
   const TwrRunResult r = RunTwr(e->plant(), measured, run);
 
   MonteCarloRun out;

@@ -153,6 +153,7 @@ StabilityProbe MakeTwrProbe(const TwrScenario& scenario, const TwrRunOptions& ru
     if (!e) e = TwrExperiment::Build(scenario, nullptr);
     TwrRunOptions o = run;
     o.pitch_deg = pitch_deg;
+    o.sim.record = Record::kSummary;  // the verdict is all a probe needs
     const TwrRunResult r = e->Run(o);
     return RangeProbe{pitch_deg, r.stable, r.verdict};
   };
