@@ -22,12 +22,11 @@ const char* ToString(FixedCareStop stop) {
 }
 
 template <int N>
-double FixedCareSolver<N>::Residual(const Matrix& A, const Factor& F, const Matrix& Q,
-                                    double q_norm, const Matrix& P) {
+double FixedCareSolver<N>::Residual(const Factor& F, const Matrix& Q, double q_norm,
+                                    const Matrix& P) {
   // P A rather than A'P: P is symmetric, so P A = (A'P)', and the product is then column axpys
   // (vectorised) instead of dot products, one per nonzero of A. A SDC A(x) is mostly structure
   // (integrator chains): the robot's has 9 nonzeros of 25.
-  (void)A;  // its nonzeros are in a_nonzeros_, column by column (set up by Solve)
   for (int j = 0; j < N; ++j) {
     Eigen::Matrix<double, N, 1> column = Eigen::Matrix<double, N, 1>::Zero();
     for (int k = a_column_start_[j]; k < a_column_start_[j + 1]; ++k)
@@ -165,16 +164,16 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
   double rel;
   if (extrapolate && extrapolation_won_) {
     P = 2.0 * entry_ - last_;
-    rel = Residual(A, F, Q, q_norm, P);
+    rel = Residual(F, Q, q_norm, P);
     used_extrapolation = true;
   } else {
-    rel = Residual(A, F, Q, q_norm, P);
+    rel = Residual(F, Q, q_norm, P);
     if (extrapolate) {
       saved_res_ = res_;
       saved_pgp_ = PGP_;
       saved_pf_ = PF_;
       P = 2.0 * entry_ - last_;
-      const double extrapolated = Residual(A, F, Q, q_norm, P);
+      const double extrapolated = Residual(F, Q, q_norm, P);
       if (extrapolated < rel) {
         rel = extrapolated;
         used_extrapolation = true;
@@ -211,7 +210,7 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
         if (i != j) P(j, i) = P(i, j);
       }
     ++summary.steps;
-    const double next = Residual(A, F, Q, q_norm, P);
+    const double next = Residual(F, Q, q_norm, P);
     // A chord step from a stale operator that contracts too little: the next step is a full
     // Newton step from a fresh factorisation. A chord step that made things worse is undone. A
     // full Newton step is kept even when the residual grew: from a far start Newton's residual is
@@ -219,7 +218,7 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
     refactor = !(next <= options.refactor_ratio * rel);
     if (!(next < rel) && !fresh) {
       P = Pprev_;
-      rel = Residual(A, F, Q, q_norm, P);
+      rel = Residual(F, Q, q_norm, P);
       continue;
     }
     rel = next;

@@ -80,9 +80,8 @@ class FixedCareSolver {
   using Vector = Eigen::Matrix<double, kUnknowns, 1>;
 
   // Residual A'P + PA - PGP + Q into res_ (PF_, PGP_ for that P), relative to the reference's
-  // denominator; q_norm is ||Q||_F.
-  double Residual(const Matrix& A, const Factor& F, const Matrix& Q, double q_norm,
-                  const Matrix& P);
+  // denominator; q_norm is ||Q||_F. A is the one whose nonzeros Solve put in a_nonzeros_.
+  double Residual(const Factor& F, const Matrix& Q, double q_norm, const Matrix& P);
   void Factorise(const Matrix& Ac);
   // rhs_ <- L^-1 rhs_ with the factorised operator's explicit inverse.
   void SolveOperator();
