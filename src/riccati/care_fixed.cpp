@@ -21,9 +21,20 @@ const char* ToString(FixedCareStop stop) {
   return "unknown";
 }
 
+namespace {
+
+// M = F F', a fixed-size outer product per column: F's column count is a runtime value, and the
+// general product for it goes through Eigen's blocked GEMM.
+template <typename FactorT, typename MatrixT>
+void OuterProducts(const FactorT& F, MatrixT& M) {
+  M.noalias() = F.col(0) * F.col(0).transpose();
+  for (Eigen::Index c = 1; c < F.cols(); ++c) M.noalias() += F.col(c) * F.col(c).transpose();
+}
+
+}  // namespace
+
 template <int N>
-double FixedCareSolver<N>::Residual(const Factor& F, const Matrix& Q, double q_norm,
-                                    const Matrix& P) {
+double FixedCareSolver<N>::Residual(const Factor& F, const Matrix& P) {
   // P A rather than A'P: P is symmetric, so P A = (A'P)', and the product is then column axpys
   // (vectorised) instead of dot products, one per nonzero of A. A SDC A(x) is mostly structure
   // (integrator chains): the robot's has 9 nonzeros of 25.
@@ -36,13 +47,34 @@ double FixedCareSolver<N>::Residual(const Factor& F, const Matrix& Q, double q_n
   // Column by column: fixed-size kernels whatever F's (runtime) rank; r = 1 for the robot.
   PF_.resize(N, F.cols());
   for (Eigen::Index c = 0; c < F.cols(); ++c) PF_.col(c).noalias() = P * F.col(c);
-  PGP_.noalias() = PF_.col(0) * PF_.col(0).transpose();
-  for (Eigen::Index c = 1; c < F.cols(); ++c) PGP_.noalias() += PF_.col(c) * PF_.col(c).transpose();
-  res_ = PA_ + PA_.transpose() - PGP_ + Q;
-  // CareRelativeResidual's denominator, so the tolerance means what it means for SolveCare.
-  const double denom = 2.0 * PA_.norm() + PGP_.norm() + q_norm;
-  const double r = res_.norm();
+  // The residual is symmetric: only its upper triangle is formed, packed as the Newton operator
+  // takes it. Rank one (the robot) needs no PGP matrix at all, and ||PGP||_F = ||PF||^2.
+  double pgp_norm;
+  int k = 0;
+  if (F.cols() == 1) {
+    const auto pf = PF_.col(0);
+    for (int j = 0; j < N; ++j)
+      for (int i = 0; i <= j; ++i, ++k)
+        res_(k) = PA_(i, j) + PA_(j, i) - pf(i) * pf(j) + q_kept_(i, j);
+    pgp_norm = pf.squaredNorm();
+  } else {
+    OuterProducts(PF_, PGP_);
+    for (int j = 0; j < N; ++j)
+      for (int i = 0; i <= j; ++i, ++k)
+        res_(k) = PA_(i, j) + PA_(j, i) - PGP_(i, j) + q_kept_(i, j);
+    pgp_norm = PGP_.norm();
+  }
+  double diagonal = 0.0, off_diagonal = 0.0;
+  k = 0;
+  for (int j = 0; j < N; ++j) {
+    for (int i = 0; i < j; ++i, ++k) off_diagonal += res_(k) * res_(k);
+    diagonal += res_(k) * res_(k);
+    ++k;
+  }
+  const double r = std::sqrt(diagonal + 2.0 * off_diagonal);
   res_norm_ = r;
+  // CareRelativeResidual's denominator, so the tolerance means what it means for SolveCare.
+  const double denom = 2.0 * PA_.norm() + pgp_norm + q_norm_;
   return denom == 0.0 ? r : r / denom;
 }
 
@@ -124,6 +156,27 @@ bool FixedCareSolver<N>::PositiveDefinite(const Matrix& M) {
   return true;
 }
 
+// Along a run P moves a little per update, so positive definiteness is proven once with a margin
+// and then inherited: if Pc - mu I > 0 then lambda_min(Pc) > mu, and any symmetric P with
+// ||P - Pc||_F < mu / 2 has lambda_min(P) > mu / 2 > 0 (Weyl). mu is a fraction of min diag(Pc)
+// (an upper bound of lambda_min), learned: it grows slowly (5 %) while the shifted LDL' passes and
+// halves when it fails, so a renewal usually costs one factorisation, as the plain test did. On the
+// 60 deg run at dt = 0.1 ms four updates in five need none; a failed shift costs a second one.
+template <int N>
+bool FixedCareSolver<N>::CertifyPositive(const Matrix& P) {
+  if ((P - certified_P_).squaredNorm() < pd_radius2_) return true;
+  const double mu = shift_fraction_ * P.diagonal().minCoeff();
+  if (mu > 0.0 && PositiveDefinite(P - mu * Matrix::Identity())) {
+    certified_P_ = P;
+    pd_radius2_ = 0.25 * mu * mu;
+    shift_fraction_ = std::min(0.5, 1.05 * shift_fraction_);
+    return true;
+  }
+  pd_radius2_ = 0.0;
+  shift_fraction_ *= 0.5;
+  return PositiveDefinite(P);
+}
+
 template <int N>
 double FixedCareSolver<N>::DiagonalFloor(const Matrix& Q) {
   for (int j = 0; j < N; ++j)
@@ -144,9 +197,14 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
         why == FixedCareStop::kConverged && used_extrapolation && summary.steps <= 1;
     return summary.stop = why;
   };
-  if (!A.allFinite() || !F.allFinite() || !Q.allFinite() || !P.allFinite())
-    return stop(FixedCareStop::kNotFinite);
-  const double q_norm = Q.norm();
+  if (!A.allFinite() || !F.allFinite() || !P.allFinite()) return stop(FixedCareStop::kNotFinite);
+  if (!have_q_ || Q != q_kept_) {  // NaN compares unequal, so a non-finite Q always lands here
+    if (!Q.allFinite()) return stop(FixedCareStop::kNotFinite);
+    q_kept_ = Q;
+    q_norm_ = Q.norm();
+    q_floor_ = DiagonalFloor(Q);
+    have_q_ = true;
+  }
   int nonzeros = 0;
   for (int j = 0; j < N; ++j) {
     a_column_start_[j] = nonzeros;
@@ -164,23 +222,23 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
   double rel;
   if (extrapolate && extrapolation_won_) {
     P = 2.0 * entry_ - last_;
-    rel = Residual(F, Q, q_norm, P);
+    rel = Residual(F, P);
     used_extrapolation = true;
   } else {
-    rel = Residual(F, Q, q_norm, P);
+    rel = Residual(F, P);
     if (extrapolate) {
       saved_res_ = res_;
-      saved_pgp_ = PGP_;
+      saved_res_norm_ = res_norm_;
       saved_pf_ = PF_;
       P = 2.0 * entry_ - last_;
-      const double extrapolated = Residual(F, Q, q_norm, P);
+      const double extrapolated = Residual(F, P);
       if (extrapolated < rel) {
         rel = extrapolated;
         used_extrapolation = true;
       } else {
         P = entry_;
         res_ = saved_res_;
-        PGP_ = saved_pgp_;
+        res_norm_ = saved_res_norm_;
         PF_ = saved_pf_;
       }
     }
@@ -200,17 +258,16 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
       ++summary.factorisations;
       if (!have_operator_) return stop(FixedCareStop::kSingularOperator);
     }
-    for (int j = 0; j < N; ++j)
-      for (int i = 0; i <= j; ++i) rhs_(Index(i, j)) = -0.5 * (res_(i, j) + res_(j, i));
+    rhs_ = -res_;
     SolveOperator();
     Pprev_ = P;
-    for (int j = 0; j < N; ++j)
-      for (int i = 0; i <= j; ++i) {
-        P(i, j) += rhs_(Index(i, j));
+    for (int j = 0, k = 0; j < N; ++j)
+      for (int i = 0; i <= j; ++i, ++k) {
+        P(i, j) += rhs_(k);
         if (i != j) P(j, i) = P(i, j);
       }
     ++summary.steps;
-    const double next = Residual(F, Q, q_norm, P);
+    const double next = Residual(F, P);
     // A chord step from a stale operator that contracts too little: the next step is a full
     // Newton step from a fresh factorisation. A chord step that made things worse is undone. A
     // full Newton step is kept even when the residual grew: from a far start Newton's residual is
@@ -218,7 +275,7 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
     refactor = !(next <= options.refactor_ratio * rel);
     if (!(next < rel) && !fresh) {
       P = Pprev_;
-      rel = Residual(F, Q, q_norm, P);
+      rel = Residual(F, P);
       continue;
     }
     rel = next;
@@ -226,12 +283,18 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
   summary.relative_residual = rel;
 
   // Lyapunov certificate: P > 0 and W = -(Ac'P + P Ac) > 0 imply Ac Hurwitz. With the last
-  // residual's pieces, W = Q + PGP - Res(P) exactly (PGP_ is that P's), so no product is needed.
+  // residual's pieces, W = Q + PGP - Res(P) exactly (PF_ is that P's), so only PGP is formed.
   // Since PGP >= 0, lambda_min(W) >= lambda_min(Q) - ||Res||_2: for a diagonal Q (the usual
   // weights) whose smallest entry exceeds ||Res||_F, W > 0 without a factorisation.
-  if (!PositiveDefinite(P)) return stop(FixedCareStop::kNotCertified);
-  if (!(DiagonalFloor(Q) > res_norm_)) {
-    work_ = Q + PGP_ - res_;
+  if (!CertifyPositive(P)) return stop(FixedCareStop::kNotCertified);
+  if (!(q_floor_ > res_norm_)) {
+    OuterProducts(PF_, work_);
+    work_ += q_kept_;
+    for (int j = 0, k = 0; j < N; ++j)
+      for (int i = 0; i <= j; ++i, ++k) {
+        work_(i, j) -= res_(k);
+        work_(j, i) = work_(i, j);
+      }
     if (!PositiveDefinite(work_)) return stop(FixedCareStop::kNotCertified);
   }
   last_ = entry_;

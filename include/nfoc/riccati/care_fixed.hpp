@@ -79,12 +79,14 @@ class FixedCareSolver {
   using OperatorMatrix = Eigen::Matrix<double, kUnknowns, kUnknowns>;
   using Vector = Eigen::Matrix<double, kUnknowns, 1>;
 
-  // Residual A'P + PA - PGP + Q into res_ (PF_, PGP_ for that P), relative to the reference's
-  // denominator; q_norm is ||Q||_F. A is the one whose nonzeros Solve put in a_nonzeros_.
-  double Residual(const Factor& F, const Matrix& Q, double q_norm, const Matrix& P);
+  // Residual A'P + PA - PGP + Q, packed, into res_ (PF_ for that P), relative to the reference's
+  // denominator. A is the one whose nonzeros Solve put in a_nonzeros_; Q is q_kept_.
+  double Residual(const Factor& F, const Matrix& P);
   void Factorise(const Matrix& Ac);
   // rhs_ <- L^-1 rhs_ with the factorised operator's explicit inverse.
   void SolveOperator();
+  // P > 0, usually without a factorisation: see the definition.
+  bool CertifyPositive(const Matrix& P);
   // Positive definiteness by an LDL' without pivoting: every pivot > 0 (no square roots).
   static bool PositiveDefinite(const Matrix& M);
   // lambda_min(Q) when Q is diagonal, else 0 (no cheap bound).
@@ -94,13 +96,23 @@ class FixedCareSolver {
     return i <= j ? j * (j + 1) / 2 + i : i * (i + 1) / 2 + j;
   }
 
-  Matrix res_, PA_, PGP_, Ac_, Pprev_, entry_, last_, saved_res_, saved_pgp_, work_;
+  Matrix PA_, PGP_, Ac_, Pprev_, entry_, last_, work_;
   Factor PF_, saved_pf_;
+  // Q and what is derived from it, recomputed only when Q changes (a weight schedule).
+  Matrix q_kept_;
+  double q_norm_ = 0.0, q_floor_ = 0.0;
+  bool have_q_ = false;
+  // A P proven positive definite with lambda_min > 2 sqrt(pd_radius2_): every symmetric P within
+  // Frobenius distance sqrt(pd_radius2_) of it is positive definite (Weyl). 0: none yet.
+  Matrix certified_P_ = Matrix::Zero();
+  double pd_radius2_ = 0.0;
+  double shift_fraction_ = 0.01;  // mu / min diag(P) for the next renewal
   // The operator, then (in place) its inverse, row-major for Gauss-Jordan's row operations.
   Eigen::Matrix<double, kUnknowns, kUnknowns, Eigen::RowMajor> L_;
   OperatorMatrix inverse_;
+  Vector res_, saved_res_;  // residuals, packed (they are symmetric)
   Vector rhs_, tmp_;
-  double res_norm_ = 0.0;  // ||res_||_F
+  double res_norm_ = 0.0, saved_res_norm_ = 0.0;  // ||Res||_F of res_, saved_res_
   struct ANonzero {
     int row;
     double value;
