@@ -309,6 +309,14 @@ TEST(FixedCareSolver, CertificateRejectsTheAntiStabilisingRoot) {
 
   P(0, 0) = std::nan("");
   EXPECT_EQ(fresh.Solve(one, F, one, P, FixedCareOptions{}, s), FixedCareStop::kNotFinite);
+
+  // The solver that certified 1 + sqrt(2) keeps that P > 0 proof for nearby P (a Weyl radius of
+  // at most half its lambda_min); the wrong root is far outside it and must still be refused.
+  P(0, 0) = 1.0 + std::sqrt(2.0) + 1e-3;
+  ASSERT_EQ(solver.Solve(one, F, one, P, FixedCareOptions{}, s), FixedCareStop::kConverged);
+  solver.Reset();
+  P(0, 0) = -0.5;
+  EXPECT_EQ(solver.Solve(one, F, one, P, FixedCareOptions{}, s), FixedCareStop::kNotCertified);
 }
 
 // fuzz_care_solver found the extended-precision fallback reporting success with the failed
