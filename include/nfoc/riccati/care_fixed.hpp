@@ -39,8 +39,9 @@ struct FixedCareOptions {
   /// A step that shrinks the residual by less than this factor triggers a fresh factorisation
   /// of the operator at the current P (a full Newton step next).
   double refactor_ratio = 0.01;
-  /// Start from 2 P - P_last (the previous converged solve's warm start) when that has the
-  /// smaller residual. While it keeps winning within one step, only its residual is computed.
+  /// Start from the extrapolation of the last converged solves' warm starts (cubic once four are
+  /// known: 4 P - 6 P1 + 4 P2 - P3) when that has the smaller residual. While it keeps winning
+  /// within one step, only its residual is computed.
   bool extrapolate = true;
 };
 
@@ -73,7 +74,9 @@ class FixedCareSolver {
   /// works either way; this only avoids one wasted chord step from a stale operator.
   void Invalidate() { have_operator_ = extrapolation_won_ = false; }
   /// Also forget the previous solution used for extrapolation (a new, unrelated sequence).
-  void Reset() { have_operator_ = have_last_ = extrapolation_won_ = false; }
+  void Reset() {
+    have_operator_ = have_last_ = have_last2_ = have_last3_ = extrapolation_won_ = false;
+  }
 
  private:
   using OperatorMatrix = Eigen::Matrix<double, kUnknowns, kUnknowns>;
@@ -85,6 +88,9 @@ class FixedCareSolver {
   void Factorise(const Matrix& Ac);
   // rhs_ <- L^-1 rhs_ with the factorised operator's explicit inverse.
   void SolveOperator();
+  // The extrapolated start from entry_ and the previous warm starts last_, last2_, last3_: the
+  // polynomial through as many as are known (up to cubic), evaluated one step ahead.
+  void Predict(Matrix& P) const;
   // P > 0, usually without a factorisation: see the definition.
   bool CertifyPositive(const Matrix& P);
   // Positive definiteness by an LDL' without pivoting: every pivot > 0 (no square roots).
@@ -96,7 +102,7 @@ class FixedCareSolver {
     return i <= j ? j * (j + 1) / 2 + i : i * (i + 1) / 2 + j;
   }
 
-  Matrix PA_, PGP_, Ac_, Pprev_, entry_, last_, work_;
+  Matrix PA_, PGP_, Ac_, Pprev_, entry_, last_, last2_, last3_, work_;
   Factor PF_, saved_pf_;
   // Q and what is derived from it, recomputed only when Q changes (a weight schedule).
   Matrix q_kept_;
@@ -121,7 +127,9 @@ class FixedCareSolver {
   ANonzero a_nonzeros_[N * N];
   int a_column_start_[N + 1] = {};
   bool have_operator_ = false;
-  bool have_last_ = false;  // last_ holds the warm start of the last converged solve
+  bool have_last_ = false;   // last_ holds the warm start of the last converged solve
+  bool have_last2_ = false;  // last2_ holds the one before it
+  bool have_last3_ = false;
   // Whether the last solve's extrapolated start beat the previous P: then only its residual is
   // computed (one residual per update instead of two); a loss switches back for one update.
   bool extrapolation_won_ = false;
