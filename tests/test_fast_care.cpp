@@ -311,6 +311,20 @@ TEST(FixedCareSolver, CertificateRejectsTheAntiStabilisingRoot) {
   P(0, 0) = std::nan("");
   EXPECT_EQ(fresh.Solve(one, F, one, P, FixedCareOptions{}, s), FixedCareStop::kNotFinite);
 
+  // From its own solution a solve needs no step: the residual and the correction it would take
+  // (P's first-order error) both pass. With a correction tolerance below rounding it must keep
+  // stepping and give up, so the correction test is really applied.
+  Solver::Matrix again = P;
+  again(0, 0) = 1.0 + std::sqrt(2.0);
+  ASSERT_EQ(solver.Solve(one, F, one, again, FixedCareOptions{}, s), FixedCareStop::kConverged);
+  ASSERT_EQ(solver.Solve(one, F, one, again, FixedCareOptions{}, s), FixedCareStop::kConverged);
+  EXPECT_EQ(s.steps, 0);
+  Solver strict;
+  again(0, 0) = 2.0;
+  EXPECT_EQ(strict.Solve(one, F, one, again, FixedCareOptions{.correction_tolerance = 1e-30}, s),
+            FixedCareStop::kNoConvergence);
+  EXPECT_EQ(s.steps, FixedCareOptions{}.max_steps);
+
   // The solver that certified 1 + sqrt(2) keeps that P > 0 proof for nearby P (a Weyl radius of
   // at most half its lambda_min); the wrong root is far outside it and must still be refused.
   P(0, 0) = 1.0 + std::sqrt(2.0) + 1e-3;

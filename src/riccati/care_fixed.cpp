@@ -64,14 +64,7 @@ double FixedCareSolver<N>::Residual(const Factor& F, const Matrix& P) {
         res_(k) = PA_(i, j) + PA_(j, i) - PGP_(i, j) + q_kept_(i, j);
     pgp_norm = PGP_.norm();
   }
-  double diagonal = 0.0, off_diagonal = 0.0;
-  k = 0;
-  for (int j = 0; j < N; ++j) {
-    for (int i = 0; i < j; ++i, ++k) off_diagonal += res_(k) * res_(k);
-    diagonal += res_(k) * res_(k);
-    ++k;
-  }
-  const double r = std::sqrt(diagonal + 2.0 * off_diagonal);
+  const double r = PackedNorm(res_);
   res_norm_ = r;
   // CareRelativeResidual's denominator, so the tolerance means what it means for SolveCare.
   const double denom = 2.0 * PA_.norm() + pgp_norm + q_norm_;
@@ -186,6 +179,16 @@ double FixedCareSolver<N>::DiagonalFloor(const Matrix& Q) {
 }
 
 template <int N>
+double FixedCareSolver<N>::PackedNorm(const Vector& v) {
+  double diagonal = 0.0, off_diagonal = 0.0;
+  for (int j = 0, k = 0; j < N; ++j, ++k) {
+    for (int i = 0; i < j; ++i, ++k) off_diagonal += v(k) * v(k);
+    diagonal += v(k) * v(k);
+  }
+  return std::sqrt(diagonal + 2.0 * off_diagonal);
+}
+
+template <int N>
 void FixedCareSolver<N>::Predict(Matrix& P) const {
   if (have_last3_)
     P = 4.0 * (entry_ + last2_) - 6.0 * last_ - last3_;
@@ -255,23 +258,45 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
       }
     }
   }
+  // Each pass forms the correction the operator gives the current P (a Newton step when it was
+  // just factorised, a chord step otherwise), then either accepts P or applies it. P is accepted
+  // when its residual meets the tolerance and that correction, P's first-order error, is small:
+  // a residual of 1e-12 alone allowed errors of 3e-10 in P near the upright state (condition
+  // ~300). A stale operator's correction is scaled by 1 / (1 - rho), rho the residual contraction
+  // of its last step, and not trusted at all past rho = 1/2.
   bool refactor = !have_operator_;
-  while (!(rel <= options.residual_tolerance) || summary.steps < options.min_steps) {
+  double rho = have_operator_ ? last_contraction_ : 1.0;
+  for (;;) {
     if (!std::isfinite(rel)) return stop(FixedCareStop::kNotFinite);
-    if (summary.steps == options.max_steps) {
-      summary.relative_residual = rel;
-      return stop(FixedCareStop::kNoConvergence);
-    }
-    const bool fresh = refactor;
-    if (refactor) {
+    const bool may_accept = rel <= options.residual_tolerance && summary.steps >= options.min_steps;
+    bool fresh = false;
+    auto factorise = [&] {
       Ac_.noalias() = F * PF_.transpose();  // G P = F (PF)'
       Ac_ = A - Ac_;
       Factorise(Ac_);
       ++summary.factorisations;
+      fresh = true;
+      rho = 0.0;
+    };
+    if (!have_operator_ || (refactor && !(may_accept && rho <= 0.5))) {
+      factorise();
       if (!have_operator_) return stop(FixedCareStop::kSingularOperator);
     }
     rhs_ = -res_;
     SolveOperator();
+    if (may_accept && rho <= 0.5 &&
+        PackedNorm(rhs_) <= (1.0 - rho) * options.correction_tolerance * P.norm())
+      break;
+    if (summary.steps == options.max_steps) {
+      summary.relative_residual = rel;
+      return stop(FixedCareStop::kNoConvergence);
+    }
+    if (refactor && !fresh) {  // the stale estimate did not accept P: step from a fresh operator
+      factorise();
+      if (!have_operator_) return stop(FixedCareStop::kSingularOperator);
+      rhs_ = -res_;
+      SolveOperator();
+    }
     Pprev_ = P;
     for (int j = 0, k = 0; j < N; ++j)
       for (int i = 0; i <= j; ++i, ++k) {
@@ -288,10 +313,13 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
     if (!(next < rel) && !fresh) {
       P = Pprev_;
       rel = Residual(F, P);
+      rho = 1.0;
       continue;
     }
+    rho = rel > 0.0 ? next / rel : 0.0;
     rel = next;
   }
+  last_contraction_ = rho;
   summary.relative_residual = rel;
 
   // Lyapunov certificate: P > 0 and W = -(Ac'P + P Ac) > 0 imply Ac Hurwitz. With the last

@@ -7,13 +7,14 @@
 // Why it is fast: for n <= 8 every matrix lives on the stack, and the Newton (Lyapunov) operator
 // E -> Ac'E + E Ac, Ac = A - GP, is a dense n(n+1)/2 square system that is inverted once and
 // then reused while it still contracts (a chord iteration): between consecutive updates the state
-// moves little, so one inversion serves many updates and each update costs two residuals and one
-// or two matrix-vector products. Why it is safe: a solution is accepted only when its relative
-// residual meets the tolerance and a Lyapunov certificate proves A - GP Hurwitz (P > 0 and
-// -(Ac'P + P Ac) > 0, by LDL' factorisations or, for the second, a bound from a diagonal Q); the
-// stabilising solution is the only one with that property, so an accepted P is the stabilising P
-// to the residual's accuracy. Anything else is a typed stop, and the caller falls back to the
-// reference solver.
+// moves little, so one inversion serves many updates, and from a cubic prediction of P an update
+// costs one or two residuals and one or two matrix-vector products. Why it is safe: a solution is
+// accepted only when its relative residual meets the tolerance, the correction the operator would
+// still give it (its first-order error) is below correction_tolerance, and a Lyapunov certificate
+// proves A - GP Hurwitz (P > 0 and -(Ac'P + P Ac) > 0, by LDL' factorisations or, for the second,
+// a bound from a diagonal Q); the stabilising solution is the only one with that property, so an
+// accepted P is the stabilising P to that accuracy. Anything else is a typed stop, and the caller
+// falls back to the reference solver.
 #include <Eigen/Core>
 
 namespace nfoc {
@@ -33,9 +34,12 @@ struct FixedCareOptions {
   double residual_tolerance = 1e-12;
   /// Correction steps (triangular solves) allowed per Solve.
   int max_steps = 6;
-  /// Steps taken even when the warm start already meets the tolerance: a residual of 1e-12 can
-  /// be an error of 1e-10 in P near the upright state (condition ~100), and one step removes it.
-  int min_steps = 1;
+  /// Accept P only when the correction the operator would give it next (its first-order error)
+  /// is at most this relative to ||P||_F, so the residual test alone cannot pass a P that is off
+  /// by cond * residual. 1e-11 leaves a factor of 10 to the fast path's 1e-10 promise.
+  double correction_tolerance = 1e-11;
+  /// Correction steps taken even when the start already passes both tests.
+  int min_steps = 0;
   /// A step that shrinks the residual by less than this factor triggers a fresh factorisation
   /// of the operator at the current P (a full Newton step next).
   double refactor_ratio = 0.01;
@@ -88,6 +92,8 @@ class FixedCareSolver {
   void Factorise(const Matrix& Ac);
   // rhs_ <- L^-1 rhs_ with the factorised operator's explicit inverse.
   void SolveOperator();
+  // ||S||_F of a symmetric S from its packed upper triangle.
+  static double PackedNorm(const Vector& v);
   // The extrapolated start from entry_ and the previous warm starts last_, last2_, last3_: the
   // polynomial through as many as are known (up to cubic), evaluated one step ahead.
   void Predict(Matrix& P) const;
@@ -133,6 +139,8 @@ class FixedCareSolver {
   // Whether the last solve's extrapolated start beat the previous P: then only its residual is
   // computed (one residual per update instead of two); a loss switches back for one update.
   bool extrapolation_won_ = false;
+  // The residual contraction of the operator's last step (0 right after a factorisation).
+  double last_contraction_ = 1.0;
 };
 
 extern template class FixedCareSolver<1>;
