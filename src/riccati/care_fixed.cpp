@@ -122,15 +122,20 @@ void FixedCareSolver<N>::Factorise(const Matrix& Ac) {
   for (int k = K - 1; k >= 0; --k)  // the row swaps, undone as column swaps of the inverse
     if (pivot_row[k] != k) L_.col(k).swap(L_.col(pivot_row[k]));
   have_operator_ = smallest > 1e-14 * largest && L_.allFinite();
-  if (have_operator_) inverse_ = L_;  // to column-major: SolveOperator runs down columns
+  if (have_operator_) {  // to column-major: SolveOperator runs down columns
+    inverse_.template topRows<kUnknowns>() = L_;
+    inverse_.template bottomRows<kPadded - kUnknowns>().setZero();
+  }
 }
 
 template <int N>
 void FixedCareSolver<N>::SolveOperator() {
-  // Column-oriented: each column is an axpy over a compile-time length, unrolled and vectorised.
-  tmp_ = inverse_.col(0) * rhs_(0);
-  for (int j = 1; j < kUnknowns; ++j) tmp_ += inverse_.col(j) * rhs_(j);
-  rhs_ = tmp_;
+  // Column-oriented: each column is an axpy over a compile-time length, unrolled and vectorised,
+  // into a local accumulator the compiler can keep in registers (a member is stored and reloaded
+  // after every column).
+  Eigen::Matrix<double, kPadded, 1> acc = inverse_.col(0) * rhs_(0);
+  for (int j = 1; j < kUnknowns; ++j) acc.noalias() += inverse_.col(j) * rhs_(j);
+  rhs_ = acc.template head<kUnknowns>();
 }
 
 template <int N>

@@ -83,7 +83,11 @@ class FixedCareSolver {
   }
 
  private:
-  using OperatorMatrix = Eigen::Matrix<double, kUnknowns, kUnknowns>;
+  // The inverse's columns padded to an even length (a zero last row when kUnknowns is odd), so
+  // each is whole, aligned SSE2 packets: the 6-state model's 21 unknowns made every other column
+  // start mid-packet, with a scalar tail on each.
+  static constexpr int kPadded = (kUnknowns + 1) / 2 * 2;
+  using OperatorMatrix = Eigen::Matrix<double, kPadded, kUnknowns>;
   using Vector = Eigen::Matrix<double, kUnknowns, 1>;
 
   // Residual A'P + PA - PGP + Q, packed, into res_ (PF_ for that P), relative to the reference's
@@ -123,7 +127,7 @@ class FixedCareSolver {
   Eigen::Matrix<double, kUnknowns, kUnknowns, Eigen::RowMajor> L_;
   OperatorMatrix inverse_;
   Vector res_, saved_res_;  // residuals, packed (they are symmetric)
-  Vector rhs_, tmp_;
+  Vector rhs_;
   double res_norm_ = 0.0, saved_res_norm_ = 0.0;  // ||Res||_F of res_, saved_res_
   struct ANonzero {
     int row;
