@@ -231,6 +231,10 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
   }
   a_column_start_[N] = nonzeros;
   P = 0.5 * (P + P.transpose()).eval();
+  // The caller hands back the P this solver returned: its polished copy (that P plus the
+  // correction the acceptance test formed) is the better point for the prediction and the start.
+  // The polish is never returned itself (its residual is unknown), only predicted from.
+  if (have_polished_ && P == returned_) P = polished_;
   entry_ = P;
 
   // Along a trajectory P moves smoothly: the cubic through the last four solutions predicts the
@@ -290,8 +294,17 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
     rhs_ = -res_;
     SolveOperator();
     if (may_accept && rho <= 0.5 &&
-        PackedNorm(rhs_) <= (1.0 - rho) * options.correction_tolerance * P.norm())
+        PackedNorm(rhs_) <= (1.0 - rho) * options.correction_tolerance * P.norm()) {
+      // P's first-order error is the correction just formed: P + correction is far more accurate
+      // (a predictor through four solutions amplifies their errors fifteenfold).
+      polished_ = P;
+      for (int j = 0, k = 0; j < N; ++j)
+        for (int i = 0; i <= j; ++i, ++k) {
+          polished_(i, j) += rhs_(k);
+          if (i != j) polished_(j, i) = polished_(i, j);
+        }
       break;
+    }
     if (summary.steps == options.max_steps) {
       summary.relative_residual = rel;
       return stop(FixedCareStop::kNoConvergence);
@@ -344,6 +357,8 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
   }
   last3_ = last2_;
   last2_ = last_;
+  returned_ = P;
+  have_polished_ = true;
   last_ = entry_;
   have_last3_ = have_last2_;
   have_last2_ = have_last_;

@@ -140,6 +140,9 @@ class FixedCareSolver {
   bool have_last_ = false;   // last_ holds the warm start of the last converged solve
   bool have_last2_ = false;  // last2_ holds the one before it
   bool have_last3_ = false;
+  // The last P returned, and it plus its last correction (set when have_polished_).
+  Matrix returned_, polished_;
+  bool have_polished_ = false;
   // Whether the last solve's extrapolated start beat the previous P: then only its residual is
   // computed (one residual per update instead of two); a loss switches back for one update.
   bool extrapolation_won_ = false;
