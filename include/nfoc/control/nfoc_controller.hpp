@@ -19,8 +19,10 @@ using WeightSchedule = std::function<void(const ConstVecRef& x, MatRef Q, MatRef
 
 /// Warm-started gain update: consecutive updates see nearby states, so the previous P is close to
 /// the new solution and a few Newton steps from it replace the Hamiltonian Schur solve. For
-/// n <= 8 that is FixedCareSolver (stack matrices, a Lyapunov operator inverted once and reused
-/// while it contracts, a Lyapunov certificate of the closed loop); beyond, Newton-Kleinman steps
+/// n <= 8 that is FixedCareSolver (stack matrices, a cubic prediction of P, a Lyapunov operator
+/// inverted once and reused while it contracts, acceptance on both the residual and P's estimated
+/// error (FixedCareOptions::correction_tolerance), a Lyapunov certificate of the closed loop);
+/// beyond, Newton-Kleinman steps
 /// on the reference workspace. Anything short of the tolerance (no certificate, no convergence in
 /// max_iterations, a non-finite input) falls back to the reference SolveCare.
 struct WarmStartOptions {
