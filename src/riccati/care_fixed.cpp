@@ -171,7 +171,7 @@ bool FixedCareSolver<N>::CertifyPositive(const Matrix& P) {
     return true;
   }
   pd_radius2_ = 0.0;
-  shift_fraction_ *= 0.5;
+  shift_fraction_ = std::max(1e-6, 0.5 * shift_fraction_);  // floored: it must be able to regrow
   return PositiveDefinite(P);
 }
 
