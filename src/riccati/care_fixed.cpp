@@ -194,6 +194,15 @@ double FixedCareSolver<N>::PackedNorm(const Vector& v) {
 }
 
 template <int N>
+void FixedCareSolver<N>::AddPacked(double scale, const Vector& v, Matrix& M) {
+  for (int j = 0, k = 0; j < N; ++j)
+    for (int i = 0; i <= j; ++i, ++k) {
+      M(i, j) += scale * v(k);
+      M(j, i) = M(i, j);
+    }
+}
+
+template <int N>
 void FixedCareSolver<N>::Predict(Matrix& P) const {
   if (have_last3_)
     P = 4.0 * (entry_ + last2_) - 6.0 * last_ - last3_;
@@ -298,11 +307,7 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
       // P's first-order error is the correction just formed: P + correction is far more accurate
       // (a predictor through four solutions amplifies their errors fifteenfold).
       polished_ = P;
-      for (int j = 0, k = 0; j < N; ++j)
-        for (int i = 0; i <= j; ++i, ++k) {
-          polished_(i, j) += rhs_(k);
-          if (i != j) polished_(j, i) = polished_(i, j);
-        }
+      AddPacked(1.0, rhs_, polished_);
       break;
     }
     if (summary.steps == options.max_steps) {
@@ -316,11 +321,7 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
       SolveOperator();
     }
     Pprev_ = P;
-    for (int j = 0, k = 0; j < N; ++j)
-      for (int i = 0; i <= j; ++i, ++k) {
-        P(i, j) += rhs_(k);
-        if (i != j) P(j, i) = P(i, j);
-      }
+    AddPacked(1.0, rhs_, P);
     ++summary.steps;
     const double next = Residual(F, P);
     // A chord step from a stale operator that contracts too little: the next step is a full
@@ -348,11 +349,7 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
   if (!(q_floor_ > res_norm_)) {
     OuterProducts(PF_, work_);
     work_ += q_kept_;
-    for (int j = 0, k = 0; j < N; ++j)
-      for (int i = 0; i <= j; ++i, ++k) {
-        work_(i, j) -= res_(k);
-        work_(j, i) = work_(i, j);
-      }
+    AddPacked(-1.0, res_, work_);
     if (!PositiveDefinite(work_)) return stop(FixedCareStop::kNotCertified);
   }
   last3_ = last2_;

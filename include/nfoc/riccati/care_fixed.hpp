@@ -96,6 +96,9 @@ class FixedCareSolver {
   void Factorise(const Matrix& Ac);
   // rhs_ <- L^-1 rhs_ with the factorised operator's explicit inverse.
   void SolveOperator();
+  // M += scale * S for a symmetric S given packed; M comes out exactly symmetric, from its upper
+  // triangle.
+  static void AddPacked(double scale, const Vector& v, Matrix& M);
   // ||S||_F of a symmetric S from its packed upper triangle.
   static double PackedNorm(const Vector& v);
   // The extrapolated start from entry_ and the previous warm starts last_, last2_, last3_: the
