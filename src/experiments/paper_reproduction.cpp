@@ -511,7 +511,9 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
       "Under Q_c as printed the augmented state x6 winds up past 1e6 within milliseconds once "
       "the demand exceeds 48 V; the Riccati equation there has eigenvalues within 1e-11 ||H|| of "
       "the imaginary axis and no double-precision solver returns a verified stabilising solution "
-      "(ours stops the run and says so; see the failure above)";
+      "(ours stops the run and says so; see the failure above). The range ends where that "
+      "happens first, which depends on how far the warm path still certifies a solution, so it "
+      "moves by a few hundredths to tenths of a degree between solver versions";
   const std::vector<RangeClaim> ranges = {
       {"range-nfoc", "Sec. 4.2", "NFOC stabilisation range", 87.2, nfoc, 1e-3,
        "The paper states neither its step nor its criterion; the range grows as the step shrinks"},
