@@ -337,6 +337,25 @@ TEST(FixedCareSolver, CertificateRejectsTheAntiStabilisingRoot) {
 // fuzz_care_solver found the extended-precision fallback reporting success with the failed
 // solve's eigenvalues (spectral abscissa 0). Now a fallback success carries the eigenvalues of
 // its own A - BK, which must be Hurwitz; otherwise it is a failure.
+// fuzz_care_solver found the warm path reporting success with K = NaN: R = 5e-324 has
+// R^-1 = inf, and with B = 0 K = R^-1 B'P is inf * 0, though P is finite. Now that update falls
+// back, and the reference forms K = 0.
+TEST(FastCare, WarmUpdateWithNonFiniteGainFallsBack) {
+  Eigen::MatrixXd A(1, 1), B = Eigen::MatrixXd::Zero(1, 1), Q(1, 1), R(1, 1);
+  A << -7;
+  Q << 9.9987792947649e-249;
+  R << 4.94065645841247e-324;
+  const LinearPlant plant(A, B);
+  NfocController c(plant, Q, R);
+  for (int k = 0; k < 3; ++k) {
+    const CareSummary& s = c.UpdateGain(Eigen::VectorXd::Zero(1));
+    ASSERT_TRUE(s.IsUsable()) << s.BriefReport();
+    EXPECT_TRUE(c.gain().allFinite()) << "update " << k << ": " << s.BriefReport();
+    EXPECT_TRUE(c.riccati_solution().allFinite());
+  }
+  EXPECT_EQ(c.warm_solves(), 0) << "each warm attempt must have fallen back";
+}
+
 TEST(FastCare, ExtendedFallbackReportsItsOwnClosedLoop) {
   Eigen::MatrixXd A(2, 2), B(2, 1), Q = Eigen::MatrixXd::Zero(2, 2), R(1, 1);
   A << 0, 0, -1, -9.9997;

@@ -25,7 +25,7 @@ namespace internal {
 class FastCarePath {
  public:
   virtual ~FastCarePath() = default;
-  /// On kConverged P and K hold the solution; otherwise both are untouched.
+  /// On kConverged P and K hold the solution; otherwise P is untouched and K unspecified.
   virtual FixedCareStop Solve(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
                               const Eigen::MatrixXd& Q, const Eigen::MatrixXd& R,
                               Eigen::MatrixXd& P, Eigen::MatrixXd& K,
@@ -72,11 +72,13 @@ class FastCarePathN final : public FastCarePath {
     Q_ = Q;
     P_ = P;
     const FixedCareStop stop = solver_.Solve(A_, F_, Q_, P_, options, summary);
-    if (stop == FixedCareStop::kConverged) {
-      P = P_;
-      Rinv_Bt_.noalias() = Rinv_ * B_.transpose();
-      K.noalias() = Rinv_Bt_ * P_;
-    }
+    if (stop != FixedCareStop::kConverged) return stop;
+    Rinv_Bt_.noalias() = Rinv_ * B_.transpose();
+    K.noalias() = Rinv_Bt_ * P_;
+    // A finite P can still give a non-finite K: R = 5e-324 has R^-1 = inf, and with B = 0 that is
+    // inf * 0 (found by fuzz_care_solver). The reference solve forms K without R^-1.
+    if (!K.allFinite()) return summary.stop = FixedCareStop::kNotFinite;
+    P = P_;
     return stop;
   }
   void Invalidate() override { solver_.Invalidate(); }
@@ -159,7 +161,8 @@ void NfocController::CertifiedSummary(double residual, int steps) {
   summary_.refinement_steps_done = steps;
 }
 
-// FixedCareSolver from the previous P; on false ws_.P and ws_.K are untouched.
+// FixedCareSolver from the previous P; on false ws_.P is untouched (ws_.K may not be: the reference
+// solve that follows overwrites both).
 bool NfocController::TryFixedSizeUpdate() {
   // Non-finite A, B or R reach the solver as a non-finite A or factor of G, and stop it there.
   if (!weights_symmetric_) return false;
