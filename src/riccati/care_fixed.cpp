@@ -247,8 +247,8 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
   entry_ = P;
 
   // Along a trajectory P moves smoothly: the cubic through the last four solutions predicts the
-  // next to O(dt^4) (linear: O(dt^2); measured along the 60 deg run at dt = 0.1 ms, correction
-  // steps per update fell from 1.24 to 1.02, operator factorisations from 0.014 to 0.005).
+  // next to O(dt^4) (linear: O(dt^2); along the 60 deg run at dt = 0.1 ms, with one step still
+  // forced then, steps per update fell from 1.24 to 1.02; see BENCHMARKS.md for today's counts).
   // Kept only when its residual is smaller, so a jump costs one residual; while it keeps winning
   // (and the solve needs one step) its rival is not evaluated.
   const bool extrapolate = have_last_ && options.extrapolate;
@@ -279,8 +279,7 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
   // Each pass forms the correction the operator gives the current P (a Newton step when it was
   // just factorised, a chord step otherwise), then either accepts P or applies it. P is accepted
   // when its residual meets the tolerance and that correction, P's first-order error, is small:
-  // a residual of 1e-12 alone allowed errors of 3e-10 in P near the upright state (condition
-  // ~300). A stale operator's correction is scaled by 1 / (1 - rho), rho the residual contraction
+  // with one predictor variant a residual of 1e-12 alone let through a P off by 3.2e-10. A stale operator's correction is scaled by 1 / (1 - rho), rho the residual contraction
   // of its last step, and not trusted at all past rho = 1/2.
   bool refactor = !have_operator_;
   double rho = have_operator_ ? last_contraction_ : 1.0;
