@@ -279,8 +279,9 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
   // Each pass forms the correction the operator gives the current P (a Newton step when it was
   // just factorised, a chord step otherwise), then either accepts P or applies it. P is accepted
   // when its residual meets the tolerance and that correction, P's first-order error, is small:
-  // with one predictor variant a residual of 1e-12 alone let through a P off by 3.2e-10. A stale operator's correction is scaled by 1 / (1 - rho), rho the residual contraction
-  // of its last step, and not trusted at all past rho = 1/2.
+  // with one predictor variant a residual of 1e-12 alone let through a P off by 3.2e-10. A stale
+  // operator's correction is scaled by 1 / (1 - rho), rho the residual contraction of its last
+  // step, and not trusted at all past rho = 1/2.
   bool refactor = !have_operator_;
   double rho = have_operator_ ? last_contraction_ : 1.0;
   for (;;) {
