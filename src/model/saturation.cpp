@@ -46,10 +46,11 @@ SaturationAugmentedPlant::SaturationAugmentedPlant(const SdcPlant& base, double 
 
 void SaturationAugmentedPlant::Factorise(const ConstVecRef& x, MatRef A, MatRef B) const {
   base_.Factorise(x.head(n_), Ab_, Bb_);
-  A.setZero();
-  B.setZero();
+  // Only what the assignments below leave: x6's row of A and the base states' rows of B.
+  A.row(n_).setZero();
+  B.topRows(n_).setZero();
   A.topLeftCorner(n_, n_) = Ab_;
-  A.col(n_).head(n_).noalias() = Bb_ * direction_;
+  A.col(n_).head(n_).noalias() = Bb_.lazyProduct(direction_);  // not a gemv call for n x m
   A.col(n_).head(n_) *= sat_.PhiOverS(x(n_));
   B(n_, 0) = 1.0;
 }
