@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 namespace nfoc {
 
@@ -29,6 +30,20 @@ template <typename FactorT, typename MatrixT>
 void OuterProducts(const FactorT& F, MatrixT& M) {
   M.noalias() = F.col(0) * F.col(0).transpose();
   for (Eigen::Index c = 1; c < F.cols(); ++c) M.noalias() += F.col(c) * F.col(c).transpose();
+}
+
+// Every entry finite: x * 0 is NaN exactly when x is infinite or NaN, and a sum keeps a NaN. One
+// vectorised reduction, where allFinite() tests entry by entry (a twentieth of a 6-state update).
+template <typename Derived>
+bool AllFinite(const Eigen::DenseBase<Derived>& X) {
+  return (X.derived().array() * 0.0).sum() == 0.0;
+}
+
+// Bit-for-bit equality of two fixed-size matrices: one memcmp, where operator== branches on each
+// entry. Stricter than ==, which only errs towards "changed" (for -0 against 0), a safe answer.
+template <typename MatrixT>
+bool SameBits(const MatrixT& X, const MatrixT& Y) {
+  return std::memcmp(X.data(), Y.data(), sizeof(double) * X.size()) == 0;
 }
 
 }  // namespace
@@ -121,7 +136,7 @@ void FixedCareSolver<N>::Factorise(const Matrix& Ac) {
   }
   for (int k = K - 1; k >= 0; --k)  // the row swaps, undone as column swaps of the inverse
     if (pivot_row[k] != k) L_.col(k).swap(L_.col(pivot_row[k]));
-  have_operator_ = smallest > 1e-14 * largest && L_.allFinite();
+  have_operator_ = smallest > 1e-14 * largest && AllFinite(L_);
   if (have_operator_) {  // to column-major: SolveOperator runs down columns
     inverse_.template topRows<kUnknowns>() = L_;
     inverse_.template bottomRows<kPadded - kUnknowns>().setZero();
@@ -224,9 +239,9 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
         why == FixedCareStop::kConverged && used_extrapolation && summary.steps <= 1;
     return summary.stop = why;
   };
-  if (!A.allFinite() || !F.allFinite() || !P.allFinite()) return stop(FixedCareStop::kNotFinite);
-  if (!have_q_ || Q != q_kept_) {  // NaN compares unequal, so a non-finite Q always lands here
-    if (!Q.allFinite()) return stop(FixedCareStop::kNotFinite);
+  if (!AllFinite(A) || !AllFinite(F)) return stop(FixedCareStop::kNotFinite);
+  if (!have_q_ || !SameBits(Q, q_kept_)) {  // q_kept_ is finite: a non-finite Q lands here
+    if (!AllFinite(Q)) return stop(FixedCareStop::kNotFinite);
     q_kept_ = Q;
     q_norm_ = Q.norm();
     q_floor_ = DiagonalFloor(Q);
@@ -239,11 +254,16 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
       if (A(m, j) != 0.0) a_nonzeros_[nonzeros++] = {m, A(m, j)};
   }
   a_column_start_[N] = nonzeros;
-  P = 0.5 * (P + P.transpose()).eval();
   // The caller hands back the P this solver returned: its polished copy (that P plus the
   // correction the acceptance test formed) is the better point for the prediction and the start.
-  // The polish is never returned itself (its residual is unknown), only predicted from.
-  if (have_polished_ && P == returned_) P = polished_;
+  // The polish is never returned itself (its residual is unknown), only predicted from. Both are
+  // finite and exactly symmetric, so only a P from elsewhere needs the check and the symmetrising.
+  if (have_polished_ && SameBits(P, returned_)) {
+    P = polished_;
+  } else {
+    if (!AllFinite(P)) return stop(FixedCareStop::kNotFinite);
+    P = 0.5 * (P + P.transpose()).eval();
+  }
   entry_ = P;
 
   // Along a trajectory P moves smoothly: the cubic through the last four solutions predicts the

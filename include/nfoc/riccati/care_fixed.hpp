@@ -74,6 +74,10 @@ class FixedCareSolver {
   FixedCareStop Solve(const Matrix& A, const Factor& F, const Matrix& Q, Matrix& P,
                       const FixedCareOptions& options, FixedCareSummary& summary);
 
+  /// P F at the P the last kConverged Solve returned: with G = B R^-1 B' and F = B T (T T' =
+  /// R^-1), the gain is K = R^-1 B' P = T (PF)', with no product by P.
+  const Factor& SolutionTimesFactor() const { return PF_; }
+
   /// Forget the factorised operator (e.g. after the caller replaced P from elsewhere). Solve
   /// works either way; this only avoids one wasted chord step from a stale operator.
   void Invalidate() { have_operator_ = extrapolation_won_ = false; }
