@@ -43,12 +43,13 @@ constexpr double kPTolerance = 1e-10;  // relative Frobenius, warm P vs referenc
 // The seeded pairs are far apart (up to 10 deg of pitch in one 1 ms step at 10000 deg/s, and an
 // arbitrary jump between pairs), so most fall back. The reference run from 87.2 deg at dt = 1 ms
 // diverges after 159 samples, where most updates fall back (139 with a linear predictor, 97 with
-// the cubic one through polished solutions).
+// the cubic one through polished solutions, 59 once 8 correction steps are allowed, not 6; the
+// seeded pairs went from 343 to 280 with that change alone).
 // Along real runs only the first update (from the x = 0 design's P) falls back.
-constexpr long kSeededFallbacks = 343;
+constexpr long kSeededFallbacks = 280;
 constexpr long kRun60Dt3Fallbacks = 1;
 constexpr long kRun60Dt4Fallbacks = 1;
-constexpr long kRun87Dt3Fallbacks = 97;
+constexpr long kRun87Dt3Fallbacks = 59;
 constexpr long kRun87Dt4Fallbacks = 1;
 
 NfocController& AsNfoc(ControllerDesign& d) {

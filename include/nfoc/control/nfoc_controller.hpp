@@ -30,8 +30,10 @@ struct WarmStartOptions {
   /// Accept the warm P when CareRelativeResidual(P) is at or below this.
   double residual_tolerance = 1e-12;
   /// Correction steps allowed before falling back (each is one product with the inverse of the
-  /// packed Lyapunov operator, or for n > 8 one Newton-Kleinman Lyapunov solve).
-  int max_iterations = 6;
+  /// packed Lyapunov operator, or for n > 8 one Newton-Kleinman Lyapunov solve). 8, not 6: from
+  /// the far starts of the 48 V run Newton needs 7 or 8, and a fallback then costs the wasted
+  /// steps plus the reference solve (6 fell back 23 times per 10 000 updates there, 8 once).
+  int max_iterations = 8;
 };
 
 namespace internal {
