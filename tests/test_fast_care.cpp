@@ -335,13 +335,11 @@ TEST(FixedCareSolver, CertificateRejectsTheAntiStabilisingRoot) {
   EXPECT_EQ(solver.Solve(one, F, one, P, FixedCareOptions{}, s), FixedCareStop::kNotCertified);
 }
 
-// fuzz_care_solver found the extended-precision fallback reporting success with the failed
-// solve's eigenvalues (spectral abscissa 0). Now a fallback success carries the eigenvalues of
-// its own A - BK, which must be Hurwitz; otherwise it is a failure.
 // fuzz_care_solver found the warm path reporting success with K = NaN: R = 5e-324 has
-// R^-1 = inf, and with B = 0 K = R^-1 B'P is inf * 0, though P is finite. Now that update falls
-// back, and the reference forms K = 0.
-TEST(FastCare, WarmUpdateWithNonFiniteGainFallsBack) {
+// R^-1 = inf, and with B = 0 K = R^-1 B'P was inf * 0, though P is finite. K is now formed as
+// L^-T (PF)' with R = L L' (L^-T = 4.5e161, finite), which gives the exact K = 0; a K that is
+// still not finite falls back. Either way each update must end with the reference's answer.
+TEST(FastCare, WarmUpdateWithTinyRAndZeroBGivesTheExactGain) {
   Eigen::MatrixXd A(1, 1), B = Eigen::MatrixXd::Zero(1, 1), Q(1, 1), R(1, 1);
   A << -7;
   Q << 9.9987792947649e-249;
@@ -351,12 +349,16 @@ TEST(FastCare, WarmUpdateWithNonFiniteGainFallsBack) {
   for (int k = 0; k < 3; ++k) {
     const CareSummary& s = c.UpdateGain(Eigen::VectorXd::Zero(1));
     ASSERT_TRUE(s.IsUsable()) << s.BriefReport();
-    EXPECT_TRUE(c.gain().allFinite()) << "update " << k << ": " << s.BriefReport();
-    EXPECT_TRUE(c.riccati_solution().allFinite());
+    // B = 0: K = R^-1 B'P is exactly 0, and A'P + PA + Q = 0 gives P = Q / 14 (to rounding).
+    EXPECT_EQ(c.gain()(0, 0), 0.0) << "update " << k << ": " << s.BriefReport();
+    EXPECT_NEAR(c.riccati_solution()(0, 0) / (Q(0, 0) / 14.0), 1.0, 1e-14);
   }
-  EXPECT_EQ(c.warm_solves(), 0) << "each warm attempt must have fallen back";
+  EXPECT_EQ(c.warm_solves(), 2) << "after the first (reference) update the warm path serves";
 }
 
+// fuzz_care_solver found the extended-precision fallback reporting success with the failed
+// solve's eigenvalues (spectral abscissa 0). Now a fallback success carries the eigenvalues of
+// its own A - BK, which must be Hurwitz; otherwise it is a failure.
 TEST(FastCare, ExtendedFallbackReportsItsOwnClosedLoop) {
   Eigen::MatrixXd A(2, 2), B(2, 1), Q = Eigen::MatrixXd::Zero(2, 2), R(1, 1);
   A << 0, 0, -1, -9.9997;

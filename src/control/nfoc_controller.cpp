@@ -19,9 +19,9 @@ namespace nfoc {
 namespace internal {
 
 // Dynamic-size front of FixedCareSolver<N>: copies in and out (a few dozen doubles), and forms
-// G = B R^-1 B' and K = R^-1 B' P in stack matrices, so the controller's dynamic interface costs
-// nothing inside the update. R^-1 is kept while R stays the same (it is constant unless a weight
-// schedule changes it).
+// G's factor F and K = R^-1 B' P = T (PF)' in stack matrices (PF comes from the solver's last
+// residual, so K costs no product by P). T is kept while R stays the same (it is constant unless
+// a weight schedule changes it).
 class FastCarePath {
  public:
   virtual ~FastCarePath() = default;
@@ -51,20 +51,23 @@ class FastCarePathN final : public FastCarePath {
         Rkept_.resize(0, 0);  // not kept: the next update tries again
         return summary.stop = FixedCareStop::kNotFinite;
       }
-      Rinv_ = llt.solve(InputMatrix::Identity(R.rows(), R.rows()));
-      // G = B R^-1 B' = (B L^-T)(B L^-T)' with R = L L'. When every column of B is the same b
-      // (inputs acting through one direction), G = (1'R^-1 1) b b': a rank-one factor.
+      // G = B R^-1 B' = F F' with F = B T, T = L^-T (R = L L'). When every column of B is the
+      // same b (inputs acting through one direction), F = sqrt(1'R^-1 1) b, a rank-one factor,
+      // and T = R^-1 1 / sqrt(1'R^-1 1). Either way K = T (PF)'.
       Linv_t_ = llt.matrixU().solve(InputMatrix::Identity(R.rows(), R.rows()));
-      one_r_one_ = Rinv_.sum();
+      const InputMatrix Rinv = llt.solve(InputMatrix::Identity(R.rows(), R.rows()));
+      const double one_r_one = Rinv.sum();
+      shared_scale_ = one_r_one > 0.0 ? std::sqrt(one_r_one) : 0.0;
+      if (shared_scale_ > 0.0) shared_T_ = Rinv.rowwise().sum() / shared_scale_;
     }
-    B_ = B;
-    const Eigen::Index m = B_.cols();
-    bool same_columns = m > 1 && one_r_one_ > 0.0;
-    for (Eigen::Index c = 1; c < m && same_columns; ++c) same_columns = B_.col(c) == B_.col(0);
-    if (same_columns) {
+    const Eigen::Index m = B.cols();
+    bool shared = m > 1 && shared_scale_ > 0.0;
+    for (Eigen::Index c = 1; c < m && shared; ++c) shared = B.col(c) == B.col(0);
+    if (shared) {
       F_.resize(N, 1);
-      F_.col(0) = std::sqrt(one_r_one_) * B_.col(0);
+      F_.col(0) = shared_scale_ * B.col(0);
     } else {
+      B_ = B;
       F_.resize(N, m);
       F_.noalias() = B_ * Linv_t_;
     }
@@ -73,11 +76,15 @@ class FastCarePathN final : public FastCarePath {
     P_ = P;
     const FixedCareStop stop = solver_.Solve(A_, F_, Q_, P_, options, summary);
     if (stop != FixedCareStop::kConverged) return stop;
-    Rinv_Bt_.noalias() = Rinv_ * B_.transpose();
-    K.noalias() = Rinv_Bt_ * P_;
-    // A finite P can still give a non-finite K: R = 5e-324 has R^-1 = inf, and with B = 0 that is
-    // inf * 0 (found by fuzz_care_solver). The reference solve forms K without R^-1.
-    if (!K.allFinite()) return summary.stop = FixedCareStop::kNotFinite;
+    const auto& PF = solver_.SolutionTimesFactor();
+    if (shared)
+      K.noalias() = shared_T_ * PF.transpose();
+    else
+      K.noalias() = Linv_t_ * PF.transpose();
+    // T can be huge (R = 5e-324 gives 4.5e161), so a finite P can still give a K that overflows;
+    // that update falls back. (K * 0 sums to NaN exactly when an entry is not finite.) Formed as
+    // R^-1 B'P, the fuzz_care_solver case R = 5e-324, B = 0 was inf * 0.
+    if (!((K.array() * 0.0).sum() == 0.0)) return summary.stop = FixedCareStop::kNotFinite;
     P = P_;
     return stop;
   }
@@ -95,9 +102,9 @@ class FastCarePathN final : public FastCarePath {
   Eigen::Matrix<double, N, Eigen::Dynamic, N == 1 ? Eigen::RowMajor : Eigen::ColMajor, N,
                 kMaxFastInputs>
       B_;
-  Eigen::Matrix<double, Eigen::Dynamic, N, 0, kMaxFastInputs, N> Rinv_Bt_;
-  InputMatrix Rkept_, Rinv_, Linv_t_;
-  double one_r_one_ = 0.0;
+  InputMatrix Rkept_, Linv_t_;
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxFastInputs, 1> shared_T_;
+  double shared_scale_ = 0.0;  // sqrt(1'R^-1 1), 0 when that is not positive
 };
 
 std::unique_ptr<FastCarePath> MakeFastCarePath(Eigen::Index n, Eigen::Index m) {
@@ -243,7 +250,9 @@ const CareSummary& NfocController::UpdateGain(const ConstVecRef& x) {
   plant_.Factorise(x, A_, B_);
   if (schedule_) {
     schedule_(x, Q_, R_);
-    weights_symmetric_ = internal::IsSymmetric(Q_) && internal::IsSymmetric(R_);
+    // A schedule usually keeps its weights exactly symmetric: comparing costs half the norms.
+    weights_symmetric_ = (Q_ == Q_.transpose() || internal::IsSymmetric(Q_)) &&
+                         (R_ == R_.transpose() || internal::IsSymmetric(R_));
   }
   if (warm_.enabled && have_previous_P_) {
     if (fast_ ? TryFixedSizeUpdate() : TryWarmUpdate()) {
@@ -297,7 +306,9 @@ void NfocController::Reset() {
 
 bool NfocController::Compute(const ConstVecRef& x, VecRef u) {
   if (!UpdateGain(x).IsUsable()) return false;
-  u.noalias() = -ws_.K * x;
+  // Coefficient-wise (m dot products of length n): the general product for these runtime sizes
+  // is a gemv call with a memset, a twentieth of a warm update.
+  u.noalias() = -ws_.K.lazyProduct(x);
   return true;
 }
 
