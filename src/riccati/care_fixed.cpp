@@ -170,22 +170,29 @@ bool FixedCareSolver<N>::PositiveDefinite(const Matrix& M) {
 }
 
 // Along a run P moves a little per update, so positive definiteness is proven once with a margin
-// and then inherited: if Pc - mu I > 0 then lambda_min(Pc) > mu, and any symmetric P with
-// ||P - Pc||_F < mu / 2 has lambda_min(P) > mu / 2 > 0 (Weyl). mu is a fraction of min diag(Pc)
-// (an upper bound of lambda_min), learned: it grows slowly (5 %) while the shifted LDL' passes and
-// halves when it fails, so a renewal usually costs one factorisation, as the plain test did. On the
-// 60 deg run at dt = 0.1 ms four updates in five need none; a failed shift costs a second one.
+// and then inherited. In the unit-diagonal scaling S = D^-1/2 P D^-1/2 (D = diag(P), a congruence:
+// S > 0 iff P > 0): if Sc - mu I > 0 then lambda_min(Sc) > mu, and any S with ||S - Sc||_F < mu / 2
+// has lambda_min(S) > mu / 2 > 0 (Weyl). The scaling matters: the saturated model's P has
+// diagonal entries decades apart, and a radius from the smallest of them, unscaled, was renewed
+// at nearly every update. mu is learned: it grows slowly (5 %) while the shifted LDL' passes and
+// halves when it fails, so a renewal usually costs one factorisation, as the plain test did.
 template <int N>
 bool FixedCareSolver<N>::CertifyPositive(const Matrix& P) {
-  if ((P - certified_P_).squaredNorm() < pd_radius2_) return true;
-  const double mu = shift_fraction_ * P.diagonal().minCoeff();
-  if (mu > 0.0 && PositiveDefinite(P - mu * Matrix::Identity())) {
+  if ((P - certified_P_).cwiseProduct(pd_scale_).squaredNorm() < pd_radius2_) return true;
+  pd_radius2_ = 0.0;
+  const Eigen::Matrix<double, N, 1> d = P.diagonal();
+  if (!(d.minCoeff() > 0.0)) return false;  // a positive definite P has a positive diagonal
+  const Eigen::Matrix<double, N, 1> s = d.cwiseSqrt().cwiseInverse();
+  const double mu = shift_fraction_;
+  Matrix S = s.asDiagonal() * P * s.asDiagonal();
+  S.diagonal().array() -= mu;
+  if (PositiveDefinite(S)) {
     certified_P_ = P;
+    pd_scale_.noalias() = s * s.transpose();
     pd_radius2_ = 0.25 * mu * mu;
     shift_fraction_ = std::min(0.5, 1.05 * shift_fraction_);
     return true;
   }
-  pd_radius2_ = 0.0;
   shift_fraction_ = std::max(1e-6, 0.5 * shift_fraction_);  // floored: it must be able to regrow
   return PositiveDefinite(P);
 }

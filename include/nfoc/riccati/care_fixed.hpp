@@ -125,11 +125,14 @@ class FixedCareSolver {
   Matrix q_kept_;
   double q_norm_ = 0.0, q_floor_ = 0.0;
   bool have_q_ = false;
-  // A P proven positive definite with lambda_min > 2 sqrt(pd_radius2_): every symmetric P within
-  // Frobenius distance sqrt(pd_radius2_) of it is positive definite (Weyl). 0: none yet.
+  // A P proven positive definite in the scaling S = D^-1/2 P D^-1/2, D = diag(certified_P_), with
+  // lambda_min(S) > 2 sqrt(pd_radius2_): every symmetric P whose scaled difference from it,
+  // (P - certified_P_) .* pd_scale_, is within Frobenius distance sqrt(pd_radius2_) is positive
+  // definite (Weyl, and congruence keeps definiteness). 0: none yet.
   Matrix certified_P_ = Matrix::Zero();
+  Matrix pd_scale_ = Matrix::Zero();  // d^-1/2 (d^-1/2)', d = diag(certified_P_)
   double pd_radius2_ = 0.0;
-  double shift_fraction_ = 0.01;  // mu / min diag(P) for the next renewal
+  double shift_fraction_ = 0.01;  // mu, relative to S's unit diagonal, for the next renewal
   // The operator, then (in place) its inverse, row-major for Gauss-Jordan's row operations.
   Eigen::Matrix<double, kUnknowns, kUnknowns, Eigen::RowMajor> L_;
   OperatorMatrix inverse_;
