@@ -134,6 +134,17 @@ std::unique_ptr<FastCarePath> MakeFastCarePath(Eigen::Index n, Eigen::Index m) {
 }  // namespace
 }  // namespace internal
 
+namespace {
+
+bool ExactlySymmetric(const Eigen::MatrixXd& X) {
+  for (Eigen::Index j = 1; j < X.cols(); ++j)
+    for (Eigen::Index i = 0; i < j; ++i)
+      if (X(i, j) != X(j, i)) return false;
+  return true;
+}
+
+}  // namespace
+
 NfocController::NfocController(const SdcPlant& plant, const Eigen::MatrixXd& Q,
                                const Eigen::MatrixXd& R, CareOptions options,
                                WeightSchedule schedule)
@@ -250,9 +261,10 @@ const CareSummary& NfocController::UpdateGain(const ConstVecRef& x) {
   plant_.Factorise(x, A_, B_);
   if (schedule_) {
     schedule_(x, Q_, R_);
-    // A schedule usually keeps its weights exactly symmetric: comparing costs half the norms.
-    weights_symmetric_ = (Q_ == Q_.transpose() || internal::IsSymmetric(Q_)) &&
-                         (R_ == R_.transpose() || internal::IsSymmetric(R_));
+    // A schedule usually keeps its weights exactly symmetric: comparing the triangles is cheaper
+    // than the norms.
+    weights_symmetric_ = (ExactlySymmetric(Q_) || internal::IsSymmetric(Q_)) &&
+                         (ExactlySymmetric(R_) || internal::IsSymmetric(R_));
   }
   if (warm_.enabled && have_previous_P_) {
     if (fast_ ? TryFixedSizeUpdate() : TryWarmUpdate()) {

@@ -37,7 +37,6 @@ SaturationAugmentedPlant::SaturationAugmentedPlant(const SdcPlant& base, double 
       direction_(std::move(direction)),
       n_(base.state_dim()),
       m_(base.input_dim()),
-      Ab_(n_, n_),
       Bb_(n_, m_),
       u_(m_) {
   internal::RequireSize("direction", direction_, m_, 1);
@@ -45,11 +44,11 @@ SaturationAugmentedPlant::SaturationAugmentedPlant(const SdcPlant& base, double 
 }
 
 void SaturationAugmentedPlant::Factorise(const ConstVecRef& x, MatRef A, MatRef B) const {
-  base_.Factorise(x.head(n_), Ab_, Bb_);
-  // Only what the assignments below leave: x6's row of A and the base states' rows of B.
+  // The base A straight into its block (no copy); then only what the assignments below leave is
+  // zeroed: x6's row of A and the base states' rows of B.
+  base_.Factorise(x.head(n_), A.topLeftCorner(n_, n_), Bb_);
   A.row(n_).setZero();
   B.topRows(n_).setZero();
-  A.topLeftCorner(n_, n_) = Ab_;
   A.col(n_).head(n_).noalias() = Bb_.lazyProduct(direction_);  // not a gemv call for n x m
   A.col(n_).head(n_) *= sat_.PhiOverS(x(n_));
   B(n_, 0) = 1.0;

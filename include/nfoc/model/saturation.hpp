@@ -49,7 +49,7 @@ class SaturationAugmentedPlant final : public SdcPlant {
   HarrisonSaturation sat_;
   Eigen::VectorXd direction_;
   Eigen::Index n_, m_;
-  mutable Eigen::MatrixXd Ab_, Bb_;  // scratch for the base factorisation
+  mutable Eigen::MatrixXd Bb_;  // scratch for the base factorisation's B (A goes into its block)
   mutable Eigen::VectorXd u_;
 };
 
