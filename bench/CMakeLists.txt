@@ -7,3 +7,7 @@ foreach(src ${NFOC_BENCH_SOURCES})
   target_compile_options(${name} PRIVATE ${NFOC_WARNINGS})
   target_link_libraries(${name} PRIVATE nfoc benchmark::benchmark benchmark::benchmark_main)
 endforeach()
+# Not a benchmark: a fixed number of updates for scripts/count-instructions.sh (callgrind).
+add_executable(update_instructions update_instructions.cpp)
+target_compile_options(update_instructions PRIVATE ${NFOC_WARNINGS})
+target_link_libraries(update_instructions PRIVATE nfoc)
