@@ -319,7 +319,7 @@ void NfocController::Reset() {
 bool NfocController::Compute(const ConstVecRef& x, VecRef u) {
   if (!UpdateGain(x).IsUsable()) return false;
   // Coefficient-wise (m dot products of length n): the general product for these runtime sizes
-  // is a gemv call with a memset, a twentieth of a warm update.
+  // is a gemv call with a memset, about 3 % of a warm update's instructions.
   u.noalias() = -ws_.K.lazyProduct(x);
   return true;
 }

@@ -72,7 +72,7 @@ struct StateTerms {
 };
 
 StateTerms Terms(const TwrCoefficients& k, const RobotParameters& p, double x3, double x4) {
-  // sinc from the same sin: Sinc(x3) would evaluate it again, a fifth of A(x)'s cost.
+  // sinc from the same sin: Sinc(x3) would call libm's sin a second time.
   const double s = std::sin(x3), co = std::cos(x3);
   const double sc = std::abs(x3) < 1e-4 ? Sinc(x3) : s / x3;
   StateTerms t;
@@ -128,7 +128,7 @@ void TwrModel::Factorise(const ConstVecRef& x, MatRef A, MatRef B) const {
   const double em44 = t.e44 + 2 * k_.d * (f41 - k_.f42);
   const double fm41 = k_.c * (f41 - k_.f42);
   const double inv = 1.0 / t.den;
-  // Through fixed-size maps: zeroing a runtime-size Ref is a memset call, a sixth of this.
+  // Through fixed-size maps: zeroing a runtime-size Ref is a memset call (an eighth of this).
   using Stride = Eigen::OuterStride<>;
   Eigen::Map<Eigen::Matrix<double, 5, 5>, 0, Stride>(A.data(), Stride(A.outerStride())).setZero();
   Eigen::Map<Eigen::Matrix<double, 5, 2>, 0, Stride>(B.data(), Stride(B.outerStride())).setZero();

@@ -33,7 +33,7 @@ void OuterProducts(const FactorT& F, MatrixT& M) {
 }
 
 // Every entry finite: x * 0 is NaN exactly when x is infinite or NaN, and a sum keeps a NaN. One
-// vectorised reduction, where allFinite() tests entry by entry (a twentieth of a 6-state update).
+// vectorised reduction, where allFinite() tests entry by entry (a few % of a 6-state update).
 template <typename Derived>
 bool AllFinite(const Eigen::DenseBase<Derived>& X) {
   return (X.derived().array() * 0.0).sum() == 0.0;
