@@ -82,9 +82,9 @@ class FastCarePathN final : public FastCarePath {
     else
       K.noalias() = Linv_t_ * PF.transpose();
     // T can be huge (R = 5e-324 gives 4.5e161), so a finite P can still give a K that overflows;
-    // that update falls back. (K * 0 sums to NaN exactly when an entry is not finite.) Formed as
-    // R^-1 B'P, the fuzz_care_solver case R = 5e-324, B = 0 was inf * 0.
-    if (!((K.array() * 0.0).sum() == 0.0)) return summary.stop = FixedCareStop::kNotFinite;
+    // that update falls back. Formed as R^-1 B'P, the fuzz_care_solver case R = 5e-324, B = 0
+    // was inf * 0.
+    if (!AllFinite(K)) return summary.stop = FixedCareStop::kNotFinite;
     P = P_;
     return stop;
   }
@@ -133,17 +133,6 @@ std::unique_ptr<FastCarePath> MakeFastCarePath(Eigen::Index n, Eigen::Index m) {
 
 }  // namespace
 }  // namespace internal
-
-namespace {
-
-bool ExactlySymmetric(const Eigen::MatrixXd& X) {
-  for (Eigen::Index j = 1; j < X.cols(); ++j)
-    for (Eigen::Index i = 0; i < j; ++i)
-      if (X(i, j) != X(j, i)) return false;
-  return true;
-}
-
-}  // namespace
 
 NfocController::NfocController(const SdcPlant& plant, const Eigen::MatrixXd& Q,
                                const Eigen::MatrixXd& R, CareOptions options,
@@ -261,10 +250,8 @@ const CareSummary& NfocController::UpdateGain(const ConstVecRef& x) {
   plant_.Factorise(x, A_, B_);
   if (schedule_) {
     schedule_(x, Q_, R_);
-    // A schedule usually keeps its weights exactly symmetric: comparing the triangles is cheaper
-    // than the norms.
-    weights_symmetric_ = (ExactlySymmetric(Q_) || internal::IsSymmetric(Q_)) &&
-                         (ExactlySymmetric(R_) || internal::IsSymmetric(R_));
+    weights_symmetric_ = (internal::IsExactlySymmetric(Q_) || internal::IsSymmetric(Q_)) &&
+                         (internal::IsExactlySymmetric(R_) || internal::IsSymmetric(R_));
   }
   if (warm_.enabled && have_previous_P_) {
     if (fast_ ? TryFixedSizeUpdate() : TryWarmUpdate()) {

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstring>
 
+#include "care_internal.hpp"
+
 namespace nfoc {
 
 const char* ToString(FixedCareStop stop) {
@@ -30,13 +32,6 @@ template <typename FactorT, typename MatrixT>
 void OuterProducts(const FactorT& F, MatrixT& M) {
   M.noalias() = F.col(0) * F.col(0).transpose();
   for (Eigen::Index c = 1; c < F.cols(); ++c) M.noalias() += F.col(c) * F.col(c).transpose();
-}
-
-// Every entry finite: x * 0 is NaN exactly when x is infinite or NaN, and a sum keeps a NaN. One
-// vectorised reduction, where allFinite() tests entry by entry (a few % of a 6-state update).
-template <typename Derived>
-bool AllFinite(const Eigen::DenseBase<Derived>& X) {
-  return (X.derived().array() * 0.0).sum() == 0.0;
 }
 
 // Bit-for-bit equality of two fixed-size matrices: one memcmp, where operator== branches on each
@@ -136,7 +131,7 @@ void FixedCareSolver<N>::Factorise(const Matrix& Ac) {
   }
   for (int k = K - 1; k >= 0; --k)  // the row swaps, undone as column swaps of the inverse
     if (pivot_row[k] != k) L_.col(k).swap(L_.col(pivot_row[k]));
-  have_operator_ = smallest > 1e-14 * largest && AllFinite(L_);
+  have_operator_ = smallest > 1e-14 * largest && internal::AllFinite(L_);
   if (have_operator_) {  // to column-major: SolveOperator runs down columns
     inverse_.template topRows<kUnknowns>() = L_;
     inverse_.template bottomRows<kPadded - kUnknowns>().setZero();
@@ -246,9 +241,9 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
         why == FixedCareStop::kConverged && used_extrapolation && summary.steps <= 1;
     return summary.stop = why;
   };
-  if (!AllFinite(A) || !AllFinite(F)) return stop(FixedCareStop::kNotFinite);
+  if (!internal::AllFinite(A) || !internal::AllFinite(F)) return stop(FixedCareStop::kNotFinite);
   if (!have_q_ || !SameBits(Q, q_kept_)) {  // q_kept_ is finite: a non-finite Q lands here
-    if (!AllFinite(Q)) return stop(FixedCareStop::kNotFinite);
+    if (!internal::AllFinite(Q)) return stop(FixedCareStop::kNotFinite);
     q_kept_ = Q;
     q_norm_ = Q.norm();
     q_floor_ = DiagonalFloor(Q);
@@ -268,7 +263,7 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
   if (have_polished_ && SameBits(P, returned_)) {
     P = polished_;
   } else {
-    if (!AllFinite(P)) return stop(FixedCareStop::kNotFinite);
+    if (!internal::AllFinite(P)) return stop(FixedCareStop::kNotFinite);
     P = 0.5 * (P + P.transpose()).eval();
   }
   entry_ = P;

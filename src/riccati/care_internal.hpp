@@ -10,6 +10,22 @@ inline bool IsSymmetric(const Eigen::Ref<const Eigen::MatrixXd>& X) {
   return (X - X.transpose()).norm() <= 1e-12 * std::max(1.0, X.norm());
 }
 
+// Exact symmetry, triangle against triangle: the cheap first test for weights a schedule rewrites
+// at every update (they are usually exactly symmetric).
+inline bool IsExactlySymmetric(const Eigen::MatrixXd& X) {
+  for (Eigen::Index j = 1; j < X.cols(); ++j)
+    for (Eigen::Index i = 0; i < j; ++i)
+      if (X(i, j) != X(j, i)) return false;
+  return true;
+}
+
+// Every entry finite: x * 0 is NaN exactly when x is infinite or NaN, and a sum keeps a NaN. One
+// vectorised reduction, where allFinite() tests entry by entry (a few % of a 6-state update).
+template <typename Derived>
+bool AllFinite(const Eigen::DenseBase<Derived>& X) {
+  return (X.derived().array() * 0.0).sum() == 0.0;
+}
+
 using ConstMat = Eigen::Ref<const Eigen::MatrixXd>;
 
 // Each backend fills ws.P, ws.K, summary.closed_loop_eigenvalues and summary.rcond, and sets
