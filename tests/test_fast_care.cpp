@@ -307,7 +307,9 @@ TEST(FixedCareSolver, CertificateRejectsTheAntiStabilisingRoot) {
   Solver fresh;
   P(0, 0) = -0.5;
   EXPECT_EQ(fresh.Solve(one, F, one, P, FixedCareOptions{}, s), FixedCareStop::kNotCertified);
-  EXPECT_NEAR(P(0, 0), 1.0 - std::sqrt(2.0), 1e-12) << "it did converge, to the wrong root";
+  // It did converge, to the wrong root (P, refused, is left as it was).
+  EXPECT_LE(s.relative_residual, 1e-12);
+  EXPECT_EQ(P(0, 0), -0.5);
 
   P(0, 0) = std::nan("");
   EXPECT_EQ(fresh.Solve(one, F, one, P, FixedCareOptions{}, s), FixedCareStop::kNotFinite);

@@ -18,14 +18,15 @@ namespace nfoc {
 
 namespace internal {
 
-// Dynamic-size front of FixedCareSolver<N>: copies in and out (a few dozen doubles), and forms
-// G's factor F and K = R^-1 B' P = T (PF)' in stack matrices (PF comes from the solver's last
-// residual, so K costs no product by P). T is kept while R stays the same (it is constant unless
-// a weight schedule changes it).
+// Dynamic-size front of FixedCareSolver<N>: the solver works on fixed-size views of the
+// controller's A, Q and P (no copies), and this forms G's factor F and K = R^-1 B' P = T (PF)'
+// (PF comes from the solver's last residual, so K costs no product by P). T is kept while R stays
+// the same (it is constant unless a weight schedule changes it).
 class FastCarePath {
  public:
   virtual ~FastCarePath() = default;
-  /// On kConverged P and K hold the solution; otherwise P is untouched and K unspecified.
+  /// On kConverged P and K hold the solution; otherwise K is unspecified, and P untouched or
+  /// (when only K failed) the accepted P. A, Q, P must be n x n and K m x n.
   virtual FixedCareStop Solve(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
                               const Eigen::MatrixXd& Q, const Eigen::MatrixXd& R,
                               Eigen::MatrixXd& P, Eigen::MatrixXd& K,
@@ -71,32 +72,34 @@ class FastCarePathN final : public FastCarePath {
       F_.resize(N, m);
       F_.noalias() = B_ * Linv_t_;
     }
-    A_ = A;
-    Q_ = Q;
-    P_ = P;
-    const FixedCareStop stop = solver_.Solve(A_, F_, Q_, P_, options, summary);
+    // The controller sized A, Q, P (n x n) and K (m x n); the views rely on it.
+    using ConstMap = typename FixedCareSolver<N>::ConstMap;
+    // P is written only on acceptance, and K below; a K that overflows leaves a good P with
+    // kNotFinite, and the reference solve that follows overwrites both.
+    const FixedCareStop stop =
+        solver_.Solve(ConstMap(A.data()), F_, ConstMap(Q.data()),
+                      typename FixedCareSolver<N>::Map(P.data()), options, summary);
     if (stop != FixedCareStop::kConverged) return stop;
     const auto& PF = solver_.SolutionTimesFactor();
+    Eigen::Map<GainMatrix> gain(K.data(), m, N);
     if (shared)
-      K.noalias() = shared_T_ * PF.transpose();
+      gain.noalias() = shared_T_ * PF.col(0).transpose();
     else
-      K.noalias() = Linv_t_ * PF.transpose();
+      gain.noalias() = Linv_t_ * PF.transpose();
     // T can be huge (R = 5e-324 gives 4.5e161), so a finite P can still give a K that overflows;
     // that update falls back. Formed as R^-1 B'P, the fuzz_care_solver case R = 5e-324, B = 0
     // was inf * 0.
-    if (!AllFinite(K)) return summary.stop = FixedCareStop::kNotFinite;
-    P = P_;
+    if (!AllFinite(gain)) return summary.stop = FixedCareStop::kNotFinite;
     return stop;
   }
   void Invalidate() override { solver_.Invalidate(); }
   void Reset() override { solver_.Reset(); }
 
  private:
-  using Matrix = typename FixedCareSolver<N>::Matrix;
   using InputMatrix =
       Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxFastInputs, kMaxFastInputs>;
+  using GainMatrix = Eigen::Matrix<double, Eigen::Dynamic, N, 0, kMaxFastInputs, N>;
   FixedCareSolver<N> solver_;
-  Matrix A_, Q_, P_;
   typename FixedCareSolver<N>::Factor F_;
   // A one-row matrix must be row-major in Eigen.
   Eigen::Matrix<double, N, Eigen::Dynamic, N == 1 ? Eigen::RowMajor : Eigen::ColMajor, N,
@@ -157,15 +160,17 @@ NfocController::~NfocController() = default;
 // What a warm solve reports: the residual it reached and that the closed loop is Hurwitz, shown
 // by a Lyapunov certificate rather than eigenvalues (so those are marked not computed).
 void NfocController::CertifiedSummary(double residual, int steps) {
+  summary_.relative_residual = residual;
+  summary_.refinement_steps_done = steps;
+  if (summary_certified_) return;  // the rest is what the last warm solve wrote
+  summary_certified_ = true;
   summary_.status = CareStatus::kSuccess;
   summary_.method = CareMethod::kWarmNewton;
   summary_.message.clear();
-  summary_.relative_residual = residual;
   summary_.rcond = -1.0;  // no U11 in this path
   summary_.closed_loop_eigenvalues.setConstant(
       std::complex<double>(std::numeric_limits<double>::quiet_NaN(), 0.0));
   summary_.spectral_abscissa = std::numeric_limits<double>::quiet_NaN();
-  summary_.refinement_steps_done = steps;
 }
 
 // FixedCareSolver from the previous P; on false ws_.P is untouched (ws_.K may not be: the reference
@@ -234,6 +239,7 @@ bool NfocController::TryWarmUpdate() {
   const double abscissa = ws_.wr.head(n).maxCoeff();
   if (!(abscissa < 0.0)) return false;
 
+  summary_certified_ = false;
   summary_.status = CareStatus::kSuccess;
   summary_.method = options_.method;
   summary_.message.clear();
@@ -260,6 +266,7 @@ const CareSummary& NfocController::UpdateGain(const ConstVecRef& x) {
     }
     ++warm_fallbacks_;
   }
+  summary_certified_ = false;
   SolveCare(A_, B_, Q_, R_, options_, ws_, summary_);  // the overload that reuses summary_
   const CareStatus st = summary_.status;
   if (fallback_ &&

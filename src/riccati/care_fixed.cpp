@@ -36,8 +36,9 @@ void OuterProducts(const FactorT& F, MatrixT& M) {
 
 // Bit-for-bit equality of two fixed-size matrices: one memcmp, where operator== branches on each
 // entry. Stricter than ==, which only errs towards "changed" (for -0 against 0), a safe answer.
-template <typename MatrixT>
-bool SameBits(const MatrixT& X, const MatrixT& Y) {
+template <typename MatrixX, typename MatrixY>
+bool SameBits(const MatrixX& X, const MatrixY& Y) {
+  static_assert(int{MatrixX::SizeAtCompileTime} == int{MatrixY::SizeAtCompileTime});
   return std::memcmp(X.data(), Y.data(), sizeof(double) * X.size()) == 0;
 }
 
@@ -230,10 +231,11 @@ void FixedCareSolver<N>::Predict(Matrix& P) const {
 }
 
 template <int N>
-FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const Matrix& Q,
-                                        Matrix& P, const FixedCareOptions& options,
+FixedCareStop FixedCareSolver<N>::Solve(ConstMap A, const Factor& F, ConstMap Q, Map P_out,
+                                        const FixedCareOptions& options,
                                         FixedCareSummary& summary) {
   summary = FixedCareSummary{};
+  Matrix& P = P_;
   bool used_extrapolation = false;
   auto stop = [&](FixedCareStop why) {
     // Trust the predictor next time only after it served a one-step solve.
@@ -260,11 +262,11 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
   // correction the acceptance test formed) is the better point for the prediction and the start.
   // The polish is never returned itself (its residual is unknown), only predicted from. Both are
   // finite and exactly symmetric, so only a P from elsewhere needs the check and the symmetrising.
-  if (have_polished_ && SameBits(P, returned_)) {
+  if (have_polished_ && SameBits(P_out, returned_)) {
     P = polished_;
   } else {
-    if (!internal::AllFinite(P)) return stop(FixedCareStop::kNotFinite);
-    P = 0.5 * (P + P.transpose()).eval();
+    if (!internal::AllFinite(P_out)) return stop(FixedCareStop::kNotFinite);
+    P = 0.5 * (P_out + P_out.transpose());
   }
   entry_ = P;
 
@@ -377,6 +379,7 @@ FixedCareStop FixedCareSolver<N>::Solve(const Matrix& A, const Factor& F, const 
   last3_ = last2_;
   last2_ = last_;
   returned_ = P;
+  P_out = P;
   have_polished_ = true;
   last_ = entry_;
   have_last3_ = have_last2_;

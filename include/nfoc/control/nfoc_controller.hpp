@@ -99,6 +99,8 @@ class NfocController final : public Controller {
   WarmStartOptions warm_;
   bool have_previous_P_ = false;    // ws_.P holds the last usable solution
   bool weights_symmetric_ = false;  // of Q_ and R_, checked when they change
+  // summary_ was written whole by CertifiedSummary, and since then only its residual and steps.
+  bool summary_certified_ = false;
   long warm_solves_ = 0;
   long warm_fallbacks_ = 0;
   long warm_steps_ = 0;

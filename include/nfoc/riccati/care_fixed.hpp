@@ -68,11 +68,20 @@ class FixedCareSolver {
                                N == 1 ? Eigen::RowMajor : Eigen::ColMajor, N, kMaxFactorColumns>;
   static constexpr int kUnknowns = N * (N + 1) / 2;
 
+  /// Views of a caller's column-major n x n storage (a dynamic-size matrix of the right size):
+  /// the controller's A, Q and P are solved in place, with no copy in or out.
+  using ConstMap = Eigen::Map<const Matrix>;
+  using Map = Eigen::Map<Matrix>;
+
   /// Solves from the P passed in (a nearby solution), with G = F F'. On kConverged P holds the
-  /// stabilising solution; otherwise P is unspecified (scratch) and the caller must solve afresh.
-  /// Does no heap allocation.
-  FixedCareStop Solve(const Matrix& A, const Factor& F, const Matrix& Q, Matrix& P,
+  /// stabilising solution; otherwise P is untouched and the caller must solve afresh (summary
+  /// says how far the attempt got). Does no heap allocation.
+  FixedCareStop Solve(ConstMap A, const Factor& F, ConstMap Q, Map P,
                       const FixedCareOptions& options, FixedCareSummary& summary);
+  FixedCareStop Solve(const Matrix& A, const Factor& F, const Matrix& Q, Matrix& P,
+                      const FixedCareOptions& options, FixedCareSummary& summary) {
+    return Solve(ConstMap(A.data()), F, ConstMap(Q.data()), Map(P.data()), options, summary);
+  }
 
   /// P F at the P the last kConverged Solve returned: with G = B R^-1 B' and F = B T (T T' =
   /// R^-1), the gain is K = R^-1 B' P = T (PF)', with no product by P.
@@ -119,7 +128,8 @@ class FixedCareSolver {
     return i <= j ? j * (j + 1) / 2 + i : i * (i + 1) / 2 + j;
   }
 
-  Matrix PA_, PGP_, Ac_, Pprev_, entry_, last_, last2_, last3_, work_;
+  // P_ is the P being solved for; the caller's is written only when it is accepted.
+  Matrix P_, PA_, PGP_, Ac_, Pprev_, entry_, last_, last2_, last3_, work_;
   Factor PF_, saved_pf_;
   // Q and what is derived from it, recomputed only when Q changes (a weight schedule).
   Matrix q_kept_;
