@@ -39,13 +39,21 @@ namespace {
 
 constexpr int kMaxFastInputs = 8;
 
+// x == y entry by entry (-0 == 0, NaN != NaN): Eigen's == on these runtime sizes is a
+// vectorised reduction with more set-up than the handful of entries it compares.
+bool SameEntries(const double* x, const double* y, Eigen::Index n) {
+  for (Eigen::Index i = 0; i < n; ++i)
+    if (!(x[i] == y[i])) return false;
+  return true;
+}
+
 template <int N>
 class FastCarePathN final : public FastCarePath {
  public:
   FixedCareStop Solve(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::MatrixXd& Q,
                       const Eigen::MatrixXd& R, Eigen::MatrixXd& P, Eigen::MatrixXd& K,
                       const FixedCareOptions& options, FixedCareSummary& summary) override {
-    if (R.rows() != Rkept_.rows() || R != Rkept_) {
+    if (R.rows() != Rkept_.rows() || !SameEntries(R.data(), Rkept_.data(), R.size())) {
       Rkept_ = R;
       Eigen::LLT<InputMatrix> llt(Rkept_);
       if (llt.info() != Eigen::Success) {
@@ -63,7 +71,8 @@ class FastCarePathN final : public FastCarePath {
     }
     const Eigen::Index m = B.cols();
     bool shared = m > 1 && shared_scale_ > 0.0;
-    for (Eigen::Index c = 1; c < m && shared; ++c) shared = B.col(c) == B.col(0);
+    for (Eigen::Index c = 1; c < m && shared; ++c)
+      shared = SameEntries(B.col(c).data(), B.col(0).data(), N);
     if (shared) {
       F_.resize(N, 1);
       F_.col(0) = shared_scale_ * B.col(0);
@@ -89,11 +98,19 @@ class FastCarePathN final : public FastCarePath {
     // T can be huge (R = 5e-324 gives 4.5e161), so a finite P can still give a K that overflows;
     // that update falls back. Formed as R^-1 B'P, the fuzz_care_solver case R = 5e-324, B = 0
     // was inf * 0.
-    if (!AllFinite(gain)) return summary.stop = FixedCareStop::kNotFinite;
+    double zero = 0.0;  // x * 0 is NaN exactly when x is not finite (as AllFinite)
+    for (Eigen::Index r = 0; r < m; ++r)
+#pragma GCC unroll 8
+      for (int c = 0; c < N; ++c) zero += gain(r, c) * 0.0;
+    if (zero != 0.0) return summary.stop = FixedCareStop::kNotFinite;
     return stop;
   }
-  void Invalidate() override { solver_.Invalidate(); }
-  void Reset() override { solver_.Reset(); }
+  void Invalidate() override {
+    solver_.Invalidate();
+  }
+  void Reset() override {
+    solver_.Reset();
+  }
 
  private:
   using InputMatrix =

@@ -64,7 +64,9 @@ double FixedCareSolver<N>::Residual(const Factor& F, const Matrix& P) {
   int k = 0;
   if (F.cols() == 1) {
     const auto pf = PF_.col(0);
+#pragma GCC unroll 8
     for (int j = 0; j < N; ++j)
+#pragma GCC unroll 8
       for (int i = 0; i <= j; ++i, ++k)
         res_(k) = PA_(i, j) + PA_(j, i) - pf(i) * pf(j) + q_kept_(i, j);
     pgp_norm = pf.squaredNorm();
@@ -87,9 +89,12 @@ double FixedCareSolver<N>::Residual(const Factor& F, const Matrix& P) {
 template <int N>
 void FixedCareSolver<N>::Factorise(const Matrix& Ac) {
   L_.setZero();
+#pragma GCC unroll 8
   for (int j = 0; j < N; ++j)
+#pragma GCC unroll 8
     for (int i = 0; i <= j; ++i) {
       const int row = Index(i, j);
+#pragma GCC unroll 8
       for (int m = 0; m < N; ++m) {
         L_(row, Index(m, j)) += Ac(m, i);
         L_(row, Index(i, m)) += Ac(m, j);
@@ -122,6 +127,7 @@ void FixedCareSolver<N>::Factorise(const Matrix& Ac) {
     const double inv = 1.0 / L_(k, k);
     L_(k, k) = 1.0;
     L_.row(k) *= inv;
+#pragma GCC unroll 36
     for (int i = 0; i < K; ++i) {
       if (i == k) continue;
       const double f = L_(i, k);
@@ -145,6 +151,7 @@ void FixedCareSolver<N>::SolveOperator() {
   // into a local accumulator the compiler can keep in registers (a member is stored and reloaded
   // after every column).
   Eigen::Matrix<double, kPadded, 1> acc = inverse_.col(0) * rhs_(0);
+#pragma GCC unroll 36
   for (int j = 1; j < kUnknowns; ++j) acc.noalias() += inverse_.col(j) * rhs_(j);
   rhs_ = acc.template head<kUnknowns>();
 }
@@ -153,12 +160,15 @@ template <int N>
 bool FixedCareSolver<N>::PositiveDefinite(const Matrix& M) {
   // Column-by-column LDL': M = L D L' with L unit lower; D(k) > 0 for all k iff M > 0.
   Matrix W = M;
+#pragma GCC unroll 8
   for (int k = 0; k < N; ++k) {
     const double d = W(k, k);
     if (!(d > 0.0)) return false;
     const double inv = 1.0 / d;
+#pragma GCC unroll 8
     for (int j = k + 1; j < N; ++j) {
       const double l = W(j, k) * inv;
+#pragma GCC unroll 8
       for (int i = j; i < N; ++i) W(i, j) -= l * W(i, k);
     }
   }
@@ -204,7 +214,9 @@ double FixedCareSolver<N>::DiagonalFloor(const Matrix& Q) {
 template <int N>
 double FixedCareSolver<N>::PackedNorm(const Vector& v) {
   double diagonal = 0.0, off_diagonal = 0.0;
+#pragma GCC unroll 8
   for (int j = 0, k = 0; j < N; ++j, ++k) {
+#pragma GCC unroll 8
     for (int i = 0; i < j; ++i, ++k) off_diagonal += v(k) * v(k);
     diagonal += v(k) * v(k);
   }
@@ -213,7 +225,9 @@ double FixedCareSolver<N>::PackedNorm(const Vector& v) {
 
 template <int N>
 void FixedCareSolver<N>::AddPacked(double scale, const Vector& v, Matrix& M) {
+#pragma GCC unroll 8
   for (int j = 0, k = 0; j < N; ++j)
+#pragma GCC unroll 8
     for (int i = 0; i <= j; ++i, ++k) {
       M(i, j) += scale * v(k);
       M(j, i) = M(i, j);
@@ -223,11 +237,11 @@ void FixedCareSolver<N>::AddPacked(double scale, const Vector& v, Matrix& M) {
 template <int N>
 void FixedCareSolver<N>::Predict(Matrix& P) const {
   if (have_last3_)
-    P = 4.0 * (entry_ + last2_) - 6.0 * last_ - last3_;
+    P = 4.0 * (Entry() + Start(1)) - 6.0 * Start(0) - Start(2);
   else if (have_last2_)
-    P = 3.0 * (entry_ - last_) + last2_;
+    P = 3.0 * (Entry() - Start(0)) + Start(1);
   else
-    P = 2.0 * entry_ - last_;
+    P = 2.0 * Entry() - Start(0);
 }
 
 template <int N>
@@ -251,11 +265,15 @@ FixedCareStop FixedCareSolver<N>::Solve(ConstMap A, const Factor& F, ConstMap Q,
     q_floor_ = DiagonalFloor(Q);
     have_q_ = true;
   }
+  // Branch-free: every entry is written at the next free place, which only a nonzero keeps.
   int nonzeros = 0;
   for (int j = 0; j < N; ++j) {
     a_column_start_[j] = nonzeros;
-    for (int m = 0; m < N; ++m)
-      if (A(m, j) != 0.0) a_nonzeros_[nonzeros++] = {m, A(m, j)};
+#pragma GCC unroll 8
+    for (int m = 0; m < N; ++m) {
+      a_nonzeros_[nonzeros] = {m, A(m, j)};
+      nonzeros += A(m, j) != 0.0;
+    }
   }
   a_column_start_[N] = nonzeros;
   // The caller hands back the P this solver returned: its polished copy (that P plus the
@@ -268,7 +286,7 @@ FixedCareStop FixedCareSolver<N>::Solve(ConstMap A, const Factor& F, ConstMap Q,
     if (!internal::AllFinite(P_out)) return stop(FixedCareStop::kNotFinite);
     P = 0.5 * (P_out + P_out.transpose());
   }
-  entry_ = P;
+  Entry() = P;
 
   // Along a trajectory P moves smoothly: the cubic through the last four solutions predicts the
   // next to O(dt^4) (linear: O(dt^2); along the 60 deg run at dt = 0.1 ms, with one step still
@@ -293,7 +311,7 @@ FixedCareStop FixedCareSolver<N>::Solve(ConstMap A, const Factor& F, ConstMap Q,
         rel = extrapolated;
         used_extrapolation = true;
       } else {
-        P = entry_;
+        P = Entry();
         res_ = saved_res_;
         res_norm_ = saved_res_norm_;
         PF_ = saved_pf_;
@@ -376,12 +394,10 @@ FixedCareStop FixedCareSolver<N>::Solve(ConstMap A, const Factor& F, ConstMap Q,
     AddPacked(-1.0, res_, work_);
     if (!PositiveDefinite(work_)) return stop(FixedCareStop::kNotCertified);
   }
-  last3_ = last2_;
-  last2_ = last_;
   returned_ = P;
   P_out = P;
   have_polished_ = true;
-  last_ = entry_;
+  newest_ = (newest_ + 1) & 3;
   have_last3_ = have_last2_;
   have_last2_ = have_last_;
   have_last_ = true;

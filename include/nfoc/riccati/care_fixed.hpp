@@ -114,9 +114,14 @@ class FixedCareSolver {
   static void AddPacked(double scale, const Vector& v, Matrix& M);
   // ||S||_F of a symmetric S from its packed upper triangle.
   static double PackedNorm(const Vector& v);
-  // The extrapolated start from entry_ and the previous warm starts last_, last2_, last3_: the
-  // polynomial through as many as are known (up to cubic), evaluated one step ahead.
+  // The extrapolated start from this solve's warm start and the previous ones (last, last2,
+  // last3): the polynomial through as many as are known (up to cubic), one step ahead.
   void Predict(Matrix& P) const;
+  // Warm starts in a ring, so an accepted solve moves an index instead of three matrices:
+  // last = starts_[newest_], last2 and last3 the two before it, this solve's at Entry().
+  const Matrix& Start(int back) const { return starts_[(newest_ - back) & 3]; }
+  Matrix& Entry() { return starts_[(newest_ + 1) & 3]; }
+  const Matrix& Entry() const { return starts_[(newest_ + 1) & 3]; }
   // P > 0, usually without a factorisation: see the definition.
   bool CertifyPositive(const Matrix& P);
   // Positive definiteness by an LDL' without pivoting: every pivot > 0 (no square roots).
@@ -129,7 +134,9 @@ class FixedCareSolver {
   }
 
   // P_ is the P being solved for; the caller's is written only when it is accepted.
-  Matrix P_, PA_, PGP_, Ac_, Pprev_, entry_, last_, last2_, last3_, work_;
+  Matrix P_, PA_, PGP_, Ac_, Pprev_, work_;
+  Matrix starts_[4];
+  int newest_ = 0;
   Factor PF_, saved_pf_;
   // Q and what is derived from it, recomputed only when Q changes (a weight schedule).
   Matrix q_kept_;
@@ -157,9 +164,9 @@ class FixedCareSolver {
   ANonzero a_nonzeros_[N * N];
   int a_column_start_[N + 1] = {};
   bool have_operator_ = false;
-  bool have_last_ = false;   // last_ holds the warm start of the last converged solve
-  bool have_last2_ = false;  // last2_ holds the one before it
-  bool have_last3_ = false;
+  bool have_last_ = false;   // Start(0) holds the warm start of the last converged solve
+  bool have_last2_ = false;  // Start(1) holds the one before it
+  bool have_last3_ = false;  // and Start(2) the one before that
   // The last P returned, and it plus its last correction (set when have_polished_).
   Matrix returned_, polished_;
   bool have_polished_ = false;
