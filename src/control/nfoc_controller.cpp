@@ -75,7 +75,8 @@ class FastCarePathN final : public FastCarePath {
       shared = SameEntries(B.col(c).data(), B.col(0).data(), N);
     if (shared) {
       F_.resize(N, 1);
-      F_.col(0) = shared_scale_ * B.col(0);
+#pragma GCC unroll 8
+      for (int i = 0; i < N; ++i) F_(i, 0) = shared_scale_ * B(i, 0);
     } else {
       B_ = B;
       F_.resize(N, m);
@@ -91,17 +92,18 @@ class FastCarePathN final : public FastCarePath {
     if (stop != FixedCareStop::kConverged) return stop;
     const auto& PF = solver_.SolutionTimesFactor();
     Eigen::Map<GainMatrix> gain(K.data(), m, N);
-    if (shared)
-      gain.noalias() = shared_T_ * PF.col(0).transpose();
-    else
-      gain.noalias() = Linv_t_ * PF.transpose();
     // T can be huge (R = 5e-324 gives 4.5e161), so a finite P can still give a K that overflows;
     // that update falls back. Formed as R^-1 B'P, the fuzz_care_solver case R = 5e-324, B = 0
-    // was inf * 0.
-    double zero = 0.0;  // x * 0 is NaN exactly when x is not finite (as AllFinite)
-    for (Eigen::Index r = 0; r < m; ++r)
+    // was inf * 0. x * 0 is NaN exactly when x is not finite (as AllFinite).
+    double zero = 0.0;
+    if (shared) {  // an outer product, entry by entry: Eigen's for a runtime m is a loop of axpys
 #pragma GCC unroll 8
-      for (int c = 0; c < N; ++c) zero += gain(r, c) * 0.0;
+      for (int c = 0; c < N; ++c)
+        for (Eigen::Index r = 0; r < m; ++r) zero += (gain(r, c) = shared_T_(r) * PF(c, 0)) * 0.0;
+    } else {
+      gain.noalias() = Linv_t_ * PF.transpose();
+      zero = (gain.array() * 0.0).sum();
+    }
     if (zero != 0.0) return summary.stop = FixedCareStop::kNotFinite;
     return stop;
   }
