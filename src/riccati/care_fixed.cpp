@@ -127,7 +127,6 @@ void FixedCareSolver<N>::Factorise(const Matrix& Ac) {
     const double inv = 1.0 / L_(k, k);
     L_(k, k) = 1.0;
     L_.row(k) *= inv;
-#pragma GCC unroll 36
     for (int i = 0; i < K; ++i) {
       if (i == k) continue;
       const double f = L_(i, k);
@@ -151,7 +150,8 @@ void FixedCareSolver<N>::SolveOperator() {
   // into a local accumulator the compiler can keep in registers (a member is stored and reloaded
   // after every column).
   Eigen::Matrix<double, kPadded, 1> acc = inverse_.col(0) * rhs_(0);
-#pragma GCC unroll 36
+  // Not unrolled further: fully unrolled (and so the Gauss-Jordan row loop) cut instructions but
+  // made the 6-state update 20 % slower in time (its 21 x 11 packets of straight-line code).
   for (int j = 1; j < kUnknowns; ++j) acc.noalias() += inverse_.col(j) * rhs_(j);
   rhs_ = acc.template head<kUnknowns>();
 }
