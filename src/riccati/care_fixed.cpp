@@ -265,15 +265,14 @@ FixedCareStop FixedCareSolver<N>::Solve(ConstMap A, const Factor& F, ConstMap Q,
     q_floor_ = DiagonalFloor(Q);
     have_q_ = true;
   }
-  // Branch-free: every entry is written at the next free place, which only a nonzero keeps.
+  // With branches, not branch-free: A's pattern is the same at every update, so they are always
+  // predicted, and the branch-free form (fewer instructions) timed slower.
   int nonzeros = 0;
   for (int j = 0; j < N; ++j) {
     a_column_start_[j] = nonzeros;
 #pragma GCC unroll 8
-    for (int m = 0; m < N; ++m) {
-      a_nonzeros_[nonzeros] = {m, A(m, j)};
-      nonzeros += A(m, j) != 0.0;
-    }
+    for (int m = 0; m < N; ++m)
+      if (A(m, j) != 0.0) a_nonzeros_[nonzeros++] = {m, A(m, j)};
   }
   a_column_start_[N] = nonzeros;
   // The caller hands back the P this solver returned: its polished copy (that P plus the
