@@ -192,8 +192,8 @@ void NfocController::CertifiedSummary(double residual, int steps) {
   summary_.spectral_abscissa = std::numeric_limits<double>::quiet_NaN();
 }
 
-// FixedCareSolver from the previous P; on false ws_.P is untouched (ws_.K may not be: the reference
-// solve that follows overwrites both).
+// FixedCareSolver from the previous P; on false ws_.K is unspecified and ws_.P untouched, or the
+// accepted P when only K overflowed (the reference solve that follows overwrites both).
 bool NfocController::TryFixedSizeUpdate() {
   // Non-finite A, B or R reach the solver as a non-finite A or factor of G, and stop it there.
   if (!weights_symmetric_) return false;
