@@ -22,7 +22,9 @@ LinearController::LinearController(Eigen::MatrixXd K, CareSummary design, std::s
     : K_(std::move(K)), design_(std::move(design)), name_(std::move(name)) {}
 
 bool LinearController::Compute(const ConstVecRef& x, VecRef u) {
-  u.noalias() = -K_ * x;
+  // Coefficient-wise, as NfocController::Compute: the general product for these runtime sizes is
+  // a gemv call, 9 % of a LOC run's instructions (callgrind, simulate at dt 0.1 ms).
+  u.noalias() = -K_.lazyProduct(x);
   return true;
 }
 
