@@ -95,16 +95,18 @@ class FastCarePathN final : public FastCarePath {
     // T can be huge (R = 5e-324 gives 4.5e161), so a finite P can still give a K that overflows;
     // that update falls back. Formed as R^-1 B'P, the fuzz_care_solver case R = 5e-324, B = 0
     // was inf * 0. x * 0 is NaN exactly when x is not finite (as AllFinite).
-    double zero = 0.0;
+    bool finite;
     if (shared) {  // an outer product, entry by entry: Eigen's for a runtime m is a loop of axpys
+      double zero = 0.0;
 #pragma GCC unroll 8
       for (int c = 0; c < N; ++c)
         for (Eigen::Index r = 0; r < m; ++r) zero += (gain(r, c) = shared_T_(r) * PF(c, 0)) * 0.0;
+      finite = zero == 0.0;
     } else {
       gain.noalias() = Linv_t_ * PF.transpose();
-      zero = (gain.array() * 0.0).sum();
+      finite = AllFinite(gain);
     }
-    if (zero != 0.0) return summary.stop = FixedCareStop::kNotFinite;
+    if (!finite) return summary.stop = FixedCareStop::kNotFinite;
     return stop;
   }
   void Invalidate() override {
