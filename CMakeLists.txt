@@ -29,9 +29,45 @@ add_library(nfoc ${NFOC_SOURCES})
 add_library(nfoc::nfoc ALIAS nfoc)
 target_include_directories(nfoc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_options(nfoc PRIVATE ${NFOC_WARNINGS})
+# A lean start for the nfoc executable: on this project's VM a start-up pays about 40 us per page
+# fault (the loader's work included), and each shared library costs a dozen faults or more.
+# Linked as below, nfoc loads only libc and libm: its start went from 10-11 ms to about 6 ms
+# (BENCHMARKS.md), against issue 4's 30 ms for a whole LOC run. fmt and toml++ are used
+# header-only (about 3 s more compile time per file that formats), and SLICOT, LAPACK, BLAS and
+# libgfortran come from their static archives. Off: the shared libraries, as any other build.
+option(NFOC_LEAN_START "Link static LAPACK/BLAS/SLICOT and libstdc++, header-only fmt/toml++" ON)
+set(NFOC_NUMERIC_LIBS ${SLICOT_LIBRARY} ${LAPACK_LIBRARIES} quadmath)
+if(NFOC_LEAN_START)
+  # libgfortran.a and libquadmath.a are GCC's and sit in its private directory.
+  execute_process(COMMAND gcc -print-file-name=libgfortran.a OUTPUT_VARIABLE NFOC_GFORTRAN_A
+                  OUTPUT_STRIP_TRAILING_WHITESPACE)
+  execute_process(COMMAND gcc -print-file-name=libquadmath.a OUTPUT_VARIABLE NFOC_QUADMATH_A
+                  OUTPUT_STRIP_TRAILING_WHITESPACE)
+  find_library(NFOC_SLICOT_A NAMES libslicot.a)
+  find_library(NFOC_LAPACK_A NAMES liblapack.a)
+  find_library(NFOC_BLAS_A NAMES libblas.a)
+  if(NFOC_SLICOT_A AND NFOC_LAPACK_A AND NFOC_BLAS_A AND IS_ABSOLUTE "${NFOC_GFORTRAN_A}"
+     AND EXISTS "${NFOC_GFORTRAN_A}" AND IS_ABSOLUTE "${NFOC_QUADMATH_A}")
+    set(NFOC_NUMERIC_LIBS ${NFOC_SLICOT_A} ${NFOC_LAPACK_A} ${NFOC_BLAS_A} ${NFOC_GFORTRAN_A}
+        ${NFOC_QUADMATH_A} m)
+  else()
+    message(STATUS "nfoc: a static archive of SLICOT, LAPACK, BLAS or libgfortran is missing; "
+                   "linking the shared ones (a slower start)")
+  endif()
+  set(NFOC_FMT fmt::fmt-header-only)
+  # toml++'s package target selects its shared library; its headers alone are the library.
+  get_target_property(NFOC_TOML_INCLUDE tomlplusplus::tomlplusplus INTERFACE_INCLUDE_DIRECTORIES)
+  add_library(nfoc_toml_header_only INTERFACE)
+  target_include_directories(nfoc_toml_header_only SYSTEM INTERFACE ${NFOC_TOML_INCLUDE})
+  target_compile_definitions(nfoc_toml_header_only INTERFACE TOML_HEADER_ONLY=1)
+  set(NFOC_TOML nfoc_toml_header_only)
+else()
+  set(NFOC_FMT fmt::fmt)
+  set(NFOC_TOML tomlplusplus::tomlplusplus)
+endif()
 target_link_libraries(nfoc
-  PUBLIC Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE tomlplusplus::tomlplusplus Boost::boost ${SLICOT_LIBRARY} ${LAPACK_LIBRARIES} quadmath)
+  PUBLIC Eigen3::Eigen ${NFOC_FMT} nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE ${NFOC_TOML} Boost::boost ${NFOC_NUMERIC_LIBS})
 # Boost's binary128 type needs the GNU __float128 extensions (the Q literal suffix, quadmath),
 # which GCC and clang (x86-64) both give only in gnu++ mode; libquadmath is GCC's, for either.
 if(CMAKE_CXX_COMPILER_ID MATCHES "^(GNU|Clang)$")
@@ -56,6 +92,9 @@ add_executable(nfoc_cli ${NFOC_CLI_SOURCES})
 set_target_properties(nfoc_cli PROPERTIES OUTPUT_NAME nfoc)
 target_compile_options(nfoc_cli PRIVATE ${NFOC_WARNINGS})
 target_link_libraries(nfoc_cli PRIVATE nfoc CLI11::CLI11)
+if(NFOC_LEAN_START)  # the rest of the lean start: libstdc++ and libgcc_s not loaded either
+  target_link_options(nfoc_cli PRIVATE -static-libstdc++ -static-libgcc)
+endif()
 # Optional: sweeps split across the ranks of an MPI job (`mpirun -n K nfoc basin ...`). Without
 # MPI the tool builds and runs as one process. With it, MPI lives in a module (nfoc_mpi) that nfoc
 # dlopens only under mpirun: linking Open MPI into nfoc itself made every start load nine more

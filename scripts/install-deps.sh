@@ -2,11 +2,16 @@
 # Installs, from Debian's packages, whatever the build needs and this machine lacks, plus any
 # packages named as arguments (scripts/fuzz.sh adds clang's).
 set -euo pipefail
+gcc_major=$(gcc -dumpversion 2>/dev/null || true)
+gcc_major=${gcc_major%%.*}
+gcc_major=${gcc_major:-12}  # Debian 12's, where g++ is still to be installed
 pkgs=(g++ cmake make pkg-config
       libeigen3-dev liblapack-dev libblas-dev libslicot-dev
       libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev libboost-dev
       googletest libgtest-dev libbenchmark-dev gnuplot-nox
       libopenmpi-dev openmpi-bin  # optional for the build, needed for the 2-rank basin test
+      # libgfortran.a, for the lean start's static LAPACK (CMakeLists.txt, NFOC_LEAN_START)
+      "libgfortran-${gcc_major}-dev"
       "$@")
 missing=()
 for p in "${pkgs[@]}"; do
