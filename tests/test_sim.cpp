@@ -327,6 +327,22 @@ TEST(Simulate, SummaryOptionsAreValidated) {
   EXPECT_THROW(Simulate(plant, c, d.x0, o), InputError);
 }
 
+TEST(Simulate, DivergenceBoundsAreValidated) {
+  DoubleIntegrator d;
+  LinearPlant plant(d.A, d.B);
+  LinearController c(d.K, CareSummary{});
+  SimulationOptions o;
+  o.duration = 0.01;
+  o.divergence_bounds = {{.index = 2, .limit = 1.0, .label = ""}};  // two states: 0 and 1
+  EXPECT_THROW(Simulate(plant, c, d.x0, o), InputError);
+  o.divergence_bounds = {{.index = -1, .limit = 1.0, .label = ""}};
+  EXPECT_THROW(Simulate(plant, c, d.x0, o), InputError);
+  o.divergence_bounds = {{.index = 1, .limit = std::nan(""), .label = ""}};
+  EXPECT_THROW(Simulate(plant, c, d.x0, o), InputError);
+  o.divergence_bounds = {{.index = 1, .limit = 1e9, .label = ""}};  // in range: the run goes on
+  EXPECT_EQ(Simulate(plant, c, d.x0, o).status, RunStatus::kCompleted);
+}
+
 TEST(Simulate, SummaryOfAFailedRunIsItsTrajectorysPeaksAndLastSample) {
   DoubleIntegrator d;
   LinearPlant plant(d.A, d.B);

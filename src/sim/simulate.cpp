@@ -222,6 +222,14 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
   if (controller.state_dim() != n || controller.input_dim() != m)
     throw InputError("controller", "dimensions do not match the plant");
 
+  // CheckState reads x(index) at every step: an index past the state would read past x.
+  for (const DivergenceBound& b : options.divergence_bounds) {
+    if (b.index < 0 || b.index >= n)
+      throw InputError("divergence_bounds",
+                       fmt::format("index {} is not a state index (0 to {})", b.index, n - 1));
+    if (std::isnan(b.limit))
+      throw InputError("divergence_bounds", fmt::format("the limit on x{} is NaN", b.index + 1));
+  }
   for (Eigen::Index i : options.summary_rows)
     if (options.record == Record::kSummary && (i < 0 || i >= n))
       throw InputError("summary_rows",

@@ -115,8 +115,8 @@ struct SimulationResult {
   SimulationSummary summary;  ///< empty unless Record::kSummary
 };
 
-/// @throws InputError when options are invalid, x0 has the wrong size or a summary row is out of
-/// range.
+/// @throws InputError when options are invalid, x0 has the wrong size, or a summary row or a
+/// divergence bound's index is out of range (or the bound's limit is NaN).
 SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const ConstVecRef& x0,
                           const SimulationOptions& options);
 
