@@ -64,13 +64,20 @@ class FastCarePathN final : public FastCarePath {
       // same b (inputs acting through one direction), F = sqrt(1'R^-1 1) b, a rank-one factor,
       // and T = R^-1 1 / sqrt(1'R^-1 1). Either way K = T (PF)'.
       Linv_t_ = llt.matrixU().solve(InputMatrix::Identity(R.rows(), R.rows()));
-      const InputMatrix Rinv = llt.solve(InputMatrix::Identity(R.rows(), R.rows()));
-      const double one_r_one = Rinv.sum();
-      shared_scale_ = one_r_one > 0.0 ? std::sqrt(one_r_one) : 0.0;
-      if (shared_scale_ > 0.0) shared_T_ = Rinv.rowwise().sum() / shared_scale_;
+      if (R.rows() == 1) {
+        // One input (the saturated model's w): F = b T and K = T (PF)' with T = 1 / sqrt(R), the
+        // same products as the general path's, by the entry-wise code below.
+        shared_scale_ = Linv_t_(0, 0) > 0.0 ? Linv_t_(0, 0) : 0.0;
+        shared_T_ = Linv_t_;
+      } else {
+        const InputMatrix Rinv = llt.solve(InputMatrix::Identity(R.rows(), R.rows()));
+        const double one_r_one = Rinv.sum();
+        shared_scale_ = one_r_one > 0.0 ? std::sqrt(one_r_one) : 0.0;
+        if (shared_scale_ > 0.0) shared_T_ = Rinv.rowwise().sum() / shared_scale_;
+      }
     }
     const Eigen::Index m = B.cols();
-    bool shared = m > 1 && shared_scale_ > 0.0;
+    bool shared = shared_scale_ > 0.0;
     for (Eigen::Index c = 1; c < m && shared; ++c)
       shared = SameEntries(B.col(c).data(), B.col(0).data(), N);
     if (shared) {
@@ -128,7 +135,7 @@ class FastCarePathN final : public FastCarePath {
       B_;
   InputMatrix Rkept_, Linv_t_;
   Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxFastInputs, 1> shared_T_;
-  double shared_scale_ = 0.0;  // sqrt(1'R^-1 1), 0 when that is not positive
+  double shared_scale_ = 0.0;  // sqrt(1'R^-1 1) (one input: 1 / sqrt(R)); 0 when not positive
 };
 
 std::unique_ptr<FastCarePath> MakeFastCarePath(Eigen::Index n, Eigen::Index m) {

@@ -39,6 +39,7 @@ SaturationAugmentedPlant::SaturationAugmentedPlant(const SdcPlant& base, double 
       m_(base.input_dim()),
       Bb_(n_, m_),
       u_(m_) {
+  if (m_ < 1) throw InputError("base", "the saturated plant needs a base plant with inputs");
   internal::RequireSize("direction", direction_, m_, 1);
   internal::RequireAllFinite("direction", direction_);
 }
@@ -46,11 +47,19 @@ SaturationAugmentedPlant::SaturationAugmentedPlant(const SdcPlant& base, double 
 void SaturationAugmentedPlant::Factorise(const ConstVecRef& x, MatRef A, MatRef B) const {
   // The base A straight into its block (no copy); then only what the assignments below leave is
   // zeroed: x6's row of A and the base states' rows of B.
+  // Plain loops: for these runtime sizes Eigen's block assignments and the lazy product cost a
+  // third of the 6-state update's A(x) (callgrind), for a dozen entries. The column is formed in
+  // the product's order, B_b(i, 0) d(0) + B_b(i, 1) d(1) + ..., then scaled, so its bits are the
+  // product's.
   base_.Factorise(x.head(n_), A.topLeftCorner(n_, n_), Bb_);
-  A.row(n_).setZero();
-  B.topRows(n_).setZero();
-  A.col(n_).head(n_).noalias() = Bb_.lazyProduct(direction_);  // not a gemv call for n x m
-  A.col(n_).head(n_) *= sat_.PhiOverS(x(n_));
+  const double scale = sat_.PhiOverS(x(n_));
+  for (Eigen::Index j = 0; j <= n_; ++j) A(n_, j) = 0.0;
+  for (Eigen::Index i = 0; i < n_; ++i) {
+    double column = Bb_(i, 0) * direction_(0);
+    for (Eigen::Index c = 1; c < m_; ++c) column += Bb_(i, c) * direction_(c);
+    A(i, n_) = column * scale;
+    B(i, 0) = 0.0;
+  }
   B(n_, 0) = 1.0;
 }
 
