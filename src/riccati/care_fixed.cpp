@@ -277,16 +277,14 @@ FixedCareStop FixedCareSolver<N>::Solve(ConstMap A, const Factor& F, ConstMap Q,
   }
   a_column_start_[N] = nonzeros;
   // The caller hands back the P this solver returned: its polished copy (that P plus the
-  // correction the acceptance test formed) is the better point for the prediction and the start.
-  // The polish is never returned itself (its residual is unknown), only predicted from. Both are
-  // finite and exactly symmetric, so only a P from elsewhere needs the check and the symmetrising.
-  if (have_polished_ && SameBits(P_out, returned_)) {
-    P = polished_;
-  } else {
+  // correction the acceptance test formed), which the last accepted solve left in Entry(), is the
+  // better point for the prediction and the start. The polish is never returned itself (its
+  // residual is unknown), only predicted from. Both are finite and exactly symmetric, so only a P
+  // from elsewhere needs the check and the symmetrising.
+  if (!(have_polished_ && SameBits(P_out, returned_))) {
     if (!internal::AllFinite(P_out)) return stop(FixedCareStop::kNotFinite);
-    P = 0.5 * (P_out + P_out.transpose());
+    Entry() = 0.5 * (P_out + P_out.transpose());
   }
-  Entry() = P;
 
   // Along a trajectory P moves smoothly: the cubic through the last four solutions predicts the
   // next to O(dt^4) (linear: O(dt^2); along the 60 deg run at dt = 0.1 ms, with one step still
@@ -300,6 +298,7 @@ FixedCareStop FixedCareSolver<N>::Solve(ConstMap A, const Factor& F, ConstMap Q,
     rel = Residual(F, P);
     used_extrapolation = true;
   } else {
+    P = Entry();
     rel = Residual(F, P);
     if (extrapolate) {
       saved_res_ = res_;
@@ -346,10 +345,9 @@ FixedCareStop FixedCareSolver<N>::Solve(ConstMap A, const Factor& F, ConstMap Q,
     SolveOperator();
     if (may_accept && rho <= 0.5 &&
         PackedNorm(rhs_) <= (1.0 - rho) * options.correction_tolerance * P.norm()) {
-      // P's first-order error is the correction just formed: P + correction is far more accurate
-      // (a predictor through four solutions amplifies their errors fifteenfold).
-      polished_ = P;
-      AddPacked(1.0, rhs_, polished_);
+      // P's first-order error is the correction just formed (rhs_): P + correction is far more
+      // accurate (a predictor through four solutions amplifies their errors fifteenfold). It is
+      // the next start, stored once P is certified.
       break;
     }
     if (summary.steps == options.max_steps) {
@@ -396,11 +394,15 @@ FixedCareStop FixedCareSolver<N>::Solve(ConstMap A, const Factor& F, ConstMap Q,
   }
   returned_ = P;
   P_out = P;
-  have_polished_ = true;
   newest_ = (newest_ + 1) & 3;
   have_last3_ = have_last2_;
   have_last2_ = have_last_;
   have_last_ = true;
+  // The polish, straight into the next solve's start: the slot that held last3 (read only by the
+  // prediction, above), so a P handed back costs no copy.
+  Entry() = P;
+  AddPacked(1.0, rhs_, Entry());
+  have_polished_ = true;
   return stop(FixedCareStop::kConverged);
 }
 

@@ -167,8 +167,8 @@ class FixedCareSolver {
   bool have_last_ = false;   // Start(0) holds the warm start of the last converged solve
   bool have_last2_ = false;  // Start(1) holds the one before it
   bool have_last3_ = false;  // and Start(2) the one before that
-  // The last P returned, and it plus its last correction (set when have_polished_).
-  Matrix returned_, polished_;
+  // The last P returned; when have_polished_, Entry() holds it plus its last correction.
+  Matrix returned_;
   bool have_polished_ = false;
   // Whether the last solve's extrapolated start beat the previous P: then only its residual is
   // computed (one residual per update instead of two); a loss switches back for one update.
