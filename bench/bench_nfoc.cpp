@@ -115,6 +115,34 @@ void UpdateAlong(benchmark::State& state, NfocController& c, const std::vector<E
   state.SetLabel(warm ? "warm" : "reference");
 }
 
+// The method's floor: the warm path updating at one fixed state, the same every time, so the
+// prediction is exact, the operator never goes stale and no correction step is taken. What is
+// left is the least an update can cost with this method (A(x), B(x), one residual, one operator
+// product, the certificate, K), to set against the reference path at the same state
+// (BM_NfocUpdate5/60, BM_NfocUpdate6Saturated/10) in the same run.
+void BM_NfocUpdate5Stationary(benchmark::State& state) {
+  const TwrModel model(Ev3Spec().Resolve());
+  NfocController c(model, TwrWeights{}.Q.asDiagonal(), TwrWeights{}.R.asDiagonal());
+  c.set_warm_start(WarmStartOptions{.enabled = true});
+  const std::vector<Eigen::VectorXd> xs{
+      (Eigen::VectorXd(5) << 0.1, 0.2, 60 * kDegToRad, 1.0, 0.0).finished()};
+  UpdateAlong(state, c, xs, true);
+}
+BENCHMARK(BM_NfocUpdate5Stationary)->Unit(benchmark::kMicrosecond);
+
+void BM_NfocUpdate6SaturatedStationary(benchmark::State& state) {
+  TwrScenario s;
+  s.saturation_V = 48.0;
+  CareSummary why;
+  auto e = TwrExperiment::Build(s, &why);
+  auto& c = dynamic_cast<NfocController&>(e->controller());
+  c.set_warm_start(WarmStartOptions{.enabled = true});
+  const std::vector<Eigen::VectorXd> xs{
+      (Eigen::VectorXd(6) << 0.1, 0.2, 60 * kDegToRad, 1.0, 0.0, 10.0).finished()};
+  UpdateAlong(state, c, xs, true);
+}
+BENCHMARK(BM_NfocUpdate6SaturatedStationary)->Unit(benchmark::kMicrosecond);
+
 // Args: dt = 10^-dt_exp s, warm start on (1) or reference (0). One iteration is one update at the
 // next state along the run (wrapping round at the end: one far jump per run, a fallback).
 void BM_NfocUpdate5AlongRun(benchmark::State& state) {
