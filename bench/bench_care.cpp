@@ -6,9 +6,9 @@
 #include <benchmark/benchmark.h>
 #include <Eigen/Core>
 
-#include "nfoc/model/parameters.hpp"
-#include "nfoc/model/twr_model.hpp"
 #include "nfoc/riccati/care.hpp"
+#include "nfoc/twr/model.hpp"
+#include "nfoc/twr/parameters.hpp"
 
 namespace {
 

@@ -35,6 +35,8 @@ const char* ToString(CareStatus status) {
       return "inaccurate";
     case CareStatus::kBackendFailure:
       return "backend_failure";
+    case CareStatus::kPrecisionExhausted:
+      return "precision_exhausted";
   }
   return "unknown";
 }
@@ -47,6 +49,8 @@ const char* ToString(CareMethod method) {
       return "slicot-sb02od";
     case CareMethod::kWarmNewton:
       return "warm-newton";
+    case CareMethod::kMultiprecision:
+      return "multiprecision";
   }
   return "unknown";
 }
@@ -84,6 +88,8 @@ std::string CareSummary::BriefReport() const {
     out += std::isfinite(spectral_abscissa)
                ? fmt::format(", spectral abscissa {:.6g}", spectral_abscissa)
                : std::string(", closed loop certified Hurwitz by a Lyapunov function");
+  if (IsUsable() && !within_double_range)
+    out += fmt::format(", P beyond double's range (held at {} bits)", precision_bits);
   if (!message.empty()) out += ": " + message;
   return out;
 }

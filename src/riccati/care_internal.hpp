@@ -1,5 +1,6 @@
 #pragma once
 #include <algorithm>
+#include <vector>
 #include "nfoc/riccati/care.hpp"
 
 namespace nfoc::internal {
@@ -37,6 +38,18 @@ void SolveCareSlicot(const ConstMat& A, const ConstMat& B, const ConstMat& Q, co
 
 // CareRelativeResidual without allocation: uses ws.P and ws.K (= R^-1 B' ws.P) and leaves the
 // residual matrix A'P + PA - PGP + Q in ws.nn3.
+/// SLICOT SB02OD on the continuous (dico 'C') or discrete ('D') Riccati equation, JOBB = 'B',
+/// FACT = 'N', UPLO = 'U', JOBL = 'Z', SORT = 'S'. X is n x n; the generalised eigenvalues of the
+/// stable deflating subspace are (alfar + i alfai) / beta, n of each. Returns SB02OD's INFO.
+struct Sb02odOut {
+  Eigen::MatrixXd X;
+  std::vector<double> alfar, alfai, beta;
+  double rcond = 0.0;
+  int info = 0;
+};
+void CallSb02od(char dico, const ConstMat& A, const ConstMat& B, const ConstMat& Q,
+                const ConstMat& R, Sb02odOut& out);
+
 double CareResidualInto(const ConstMat& A, const ConstMat& B, const ConstMat& Q, CareWorkspace& ws);
 
 // One Newton-Kleinman step from ws.P in correction form: (A - BK)'E + E(A - BK) = -Res(P),

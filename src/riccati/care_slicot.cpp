@@ -10,30 +10,44 @@
 
 namespace nfoc::internal {
 
-void SolveCareSlicot(const ConstMat& A, const ConstMat& B, const ConstMat& Q, const ConstMat& R,
-                     CareWorkspace& ws, CareSummary& summary) {
+void CallSb02od(char dico, const ConstMat& A, const ConstMat& B, const ConstMat& Q,
+                const ConstMat& R, Sb02odOut& out) {
   const int n = static_cast<int>(A.rows());
   const int m = static_cast<int>(B.cols());
   const int p = 0, ldl = 1;
   const int n2 = 2 * n, lds = std::max(1, n2 + m), ldu = std::max(1, n2);
+  const int lda = std::max(1, n), ldr = std::max(1, m);
   // SB02OD overwrites nothing it is given with JOBB='B', FACT='N', but takes non-const
   // pointers through Fortran; pass owned copies to be safe about Ref strides.
-  Eigen::MatrixXd a = A, b = B, q = Q, r = R, x(n, n);
-  std::vector<double> l(1, 0.0), alfar(n2), alfai(n2), beta(n2);
+  Eigen::MatrixXd a = A, b = B, q = Q, r = R;
+  out.X.resize(n, n);
+  std::vector<double> l(1, 0.0);
+  out.alfar.assign(n2, 0.0);
+  out.alfai.assign(n2, 0.0);
+  out.beta.assign(n2, 0.0);
   std::vector<double> s(static_cast<size_t>(lds) * (n2 + m)), t(static_cast<size_t>(lds) * n2),
       u(static_cast<size_t>(ldu) * n2);
   const int liwork = std::max({1, m, n2});
   std::vector<int> iwork(liwork), bwork(n2);
   const int ldwork = std::max({7 * (n2 + 1) + 16, 16 * n, n2 + m, 3 * m}) * 4;
   std::vector<double> dwork(ldwork);
-  double rcond = 0.0;
   const double tol = 0.0;  // SLICOT's default: eps-based
-  int info = 0;
-  sb02od_("C", "B", "N", "U", "Z", "S", &n, &m, &p, a.data(), &n, b.data(), &n, q.data(), &n,
-          r.data(), &m, l.data(), &ldl, &rcond, x.data(), &n, alfar.data(), alfai.data(),
-          beta.data(), s.data(), &lds, t.data(), &lds, u.data(), &ldu, &tol, iwork.data(),
-          dwork.data(), &ldwork, bwork.data(), &info, 1, 1, 1, 1, 1, 1);
-  summary.rcond = rcond;
+  const char dico_arg[2] = {dico, '\0'};
+  sb02od_(dico_arg, "B", "N", "U", "Z", "S", &n, &m, &p, a.data(), &lda, b.data(), &lda, q.data(),
+          &lda, r.data(), &ldr, l.data(), &ldl, &out.rcond, out.X.data(), &lda, out.alfar.data(),
+          out.alfai.data(), out.beta.data(), s.data(), &lds, t.data(), &lds, u.data(), &ldu, &tol,
+          iwork.data(), dwork.data(), &ldwork, bwork.data(), &out.info, 1, 1, 1, 1, 1, 1);
+}
+
+void SolveCareSlicot(const ConstMat& A, const ConstMat& B, const ConstMat& Q, const ConstMat& R,
+                     CareWorkspace& ws, CareSummary& summary) {
+  const int n = static_cast<int>(A.rows());
+  Sb02odOut out;
+  CallSb02od('C', A, B, Q, R, out);
+  const int info = out.info;
+  const Eigen::MatrixXd& x = out.X;
+  const std::vector<double>&alfar = out.alfar, &alfai = out.alfai, &beta = out.beta;
+  summary.rcond = out.rcond;
   switch (info) {
     case 0:
       break;

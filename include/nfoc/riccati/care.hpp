@@ -22,6 +22,9 @@ enum class CareStatus {
   kSingularSolutionBasis,  ///< U11 of the stable invariant subspace is singular: no stabilising P
   kInaccurate,             ///< a P was formed but its residual or closed loop fails the checks
   kBackendFailure,         ///< LAPACK/SLICOT reported an internal failure (QR/QZ not converged)
+  /// NfocController only: double precision failed and no working precision up to the cap
+  /// (PrecisionOptions) certified a solution.
+  kPrecisionExhausted,
 };
 
 /// Stable lower-case name, used in JSON output ("success", "not_stabilisable", ...).
@@ -33,6 +36,9 @@ enum class CareMethod {
   /// Reported by NfocController's warm path (FixedCareSolver), never a SolveCare option: Newton
   /// from the previous P, closed loop certified by Lyapunov, eigenvalues not computed.
   kWarmNewton,
+  /// Reported by NfocController where double precision failed: MultiprecisionCareSolver
+  /// (Newton-Kleinman in MPFR, certified by a Lyapunov function) at CareSummary::precision_bits.
+  kMultiprecision,
 };
 const char* ToString(CareMethod method);
 
@@ -77,6 +83,13 @@ struct CareSummary {
   /// Largest real part of those: negative when the closed loop is stable; NaN when not computed.
   double spectral_abscissa = 0.0;
   int refinement_steps_done = 0;
+  /// Significand bits of the arithmetic that produced P: 53 (double) or the multiprecision path's
+  /// working precision.
+  int precision_bits = 53;
+  /// False when an entry of P or K lies beyond double's range (only the multiprecision path can
+  /// produce one: in the saturated windup P grows like x6^2). The double views of P and K then
+  /// hold +-inf there, never NaN, and the controller applies the gain in the working precision.
+  bool within_double_range = true;
 
   bool IsUsable() const { return status == CareStatus::kSuccess; }
   std::string BriefReport() const;

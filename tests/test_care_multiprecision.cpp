@@ -1,0 +1,318 @@
+// MultiprecisionCareSolver against closed-form stabilising solutions scaled until double fails,
+// its certificate, its options, and the saturated closed loop it makes possible (issue 15).
+#include <mpfr.h>
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "nfoc/control/nfoc_controller.hpp"
+#include "nfoc/error.hpp"
+#include "nfoc/model/linear_plant.hpp"
+#include "nfoc/riccati/care.hpp"
+#include "nfoc/riccati/care_multiprecision.hpp"
+#include "nfoc/twr/scenario.hpp"
+
+namespace nfoc {
+namespace {
+
+using Eigen::MatrixXd;
+
+// An MPFR number at 1024 bits: the closed forms below are evaluated in it, far beyond what the
+// solver's answer (rounded to double) can show, so "correctly rounded" can be checked.
+struct Exact {
+  mpfr_t v;
+  Exact() { mpfr_init2(v, 1024); }
+  ~Exact() { mpfr_clear(v); }
+  Exact(const Exact&) = delete;
+  Exact& operator=(const Exact&) = delete;
+  double Rounded() const { return mpfr_get_d(v, MPFR_RNDN); }
+};
+
+// |computed - exact| / |exact|, with the difference taken in 1024 bits.
+double RelativeError(double computed, const Exact& exact) {
+  Exact d;
+  mpfr_set_d(d.v, computed, MPFR_RNDN);
+  mpfr_sub(d.v, d.v, exact.v, MPFR_RNDN);
+  mpfr_div(d.v, d.v, exact.v, MPFR_RNDN);
+  return std::abs(mpfr_get_d(d.v, MPFR_RNDN));
+}
+
+// Half an ulp of double, relative: what a correctly rounded answer may be off by.
+constexpr double kHalfUlp = 1.1102230246251565e-16;
+
+TEST(MultiprecisionCare, ScalarClosedFormCorrectlyRounded) {
+  // x' = b u, cost q x^2 + r u^2: 2 a p - p^2 b^2 / r + q = 0 with a = 0 gives p = sqrt(q r) / b.
+  // With b = 1e-160, G = b^2 / r = 5e-321 is a subnormal double with three significant digits
+  // left (double's symplectic scaling still rescues this one-state case; the two-state one below
+  // it cannot), while MPFR's exponent range holds it exactly.
+  const double b = 1e-160, q = 3.0, r = 2.0;
+  const MatrixXd A = MatrixXd::Zero(1, 1), B = MatrixXd::Constant(1, 1, b),
+                 Q = MatrixXd::Constant(1, 1, q), R = MatrixXd::Constant(1, 1, r);
+
+  Exact p;  // sqrt(q r) / b with b the double nearest 1e-20
+  mpfr_set_d(p.v, q * r, MPFR_RNDN);
+  mpfr_sqrt(p.v, p.v, MPFR_RNDN);
+  mpfr_div_d(p.v, p.v, b, MPFR_RNDN);
+  for (int bits : {128, 256, 512}) {
+    MultiprecisionCareSolver mp(1, 1);
+    MultiprecisionCareOptions o;
+    o.bits = bits;
+    const MultiprecisionCareSummary& s = mp.Solve(A, B, Q, R, o);
+    ASSERT_TRUE(s.IsUsable()) << bits << ": " << s.message;
+    // Correctly rounded: the working precision resolves p to far below double's half ulp.
+    EXPECT_LE(RelativeError(mp.P()(0, 0), p), kHalfUlp) << bits;
+    // Residual in the working precision: at least 2^-(bits - 20), i.e. tracks the precision.
+    EXPECT_LE(s.relative_residual, std::ldexp(1.0, -(bits - 20))) << bits;
+  }
+}
+
+TEST(MultiprecisionCare, DoubleIntegratorClosedFormWhereDoubleFails) {
+  // x1' = x2, x2' = b u, Q = diag(q1, q2), R = r, beta = b^2 / r:
+  //   p2 = sqrt(q1 / beta), p3 = sqrt((2 p2 + q2) / beta), p1 = beta p2 p3.
+  // b = 1e-160: beta underflows double (as in the scalar case), and p3 ~ 1e240 beside p1 ~ 1e80.
+  const double b = 1e-160, q1 = 2.0, q2 = 5.0, r = 0.5;
+  MatrixXd A = MatrixXd::Zero(2, 2), B = MatrixXd::Zero(2, 1), Q = MatrixXd::Zero(2, 2);
+  A(0, 1) = 1.0;
+  B(1, 0) = b;
+  Q(0, 0) = q1;
+  Q(1, 1) = q2;
+  const MatrixXd R = MatrixXd::Constant(1, 1, r);
+  CareWorkspace ws(2, 1);
+  EXPECT_FALSE(SolveCare(A, B, Q, R, CareOptions{}, ws).IsUsable()) << "double should fail here";
+
+  Exact beta, p1, p2, p3;
+  mpfr_set_d(beta.v, b, MPFR_RNDN);
+  mpfr_sqr(beta.v, beta.v, MPFR_RNDN);
+  mpfr_div_d(beta.v, beta.v, r, MPFR_RNDN);
+  mpfr_d_div(p2.v, q1, beta.v, MPFR_RNDN);
+  mpfr_sqrt(p2.v, p2.v, MPFR_RNDN);
+  mpfr_mul_2ui(p3.v, p2.v, 1, MPFR_RNDN);
+  mpfr_add_d(p3.v, p3.v, q2, MPFR_RNDN);
+  mpfr_div(p3.v, p3.v, beta.v, MPFR_RNDN);
+  mpfr_sqrt(p3.v, p3.v, MPFR_RNDN);
+  mpfr_mul(p1.v, beta.v, p2.v, MPFR_RNDN);
+  mpfr_mul(p1.v, p1.v, p3.v, MPFR_RNDN);
+  // The closed-loop poles are near (q1 beta)^(1/4) ~ 1e-80 and P spans 160 decades: the sign
+  // function and the certificate need several hundred bits.
+  for (int bits : {768, 1024}) {
+    MultiprecisionCareSolver mp(2, 1);
+    MultiprecisionCareOptions o;
+    o.bits = bits;
+    const MultiprecisionCareSummary& s = mp.Solve(A, B, Q, R, o);
+    ASSERT_TRUE(s.IsUsable()) << bits << ": " << s.message;
+    EXPECT_LE(RelativeError(mp.P()(0, 0), p1), kHalfUlp) << bits;
+    EXPECT_LE(RelativeError(mp.P()(0, 1), p2), kHalfUlp) << bits;
+    EXPECT_LE(RelativeError(mp.P()(1, 1), p3), kHalfUlp) << bits;
+    EXPECT_EQ(mp.P()(0, 1), mp.P()(1, 0));
+  }
+}
+
+TEST(MultiprecisionCare, TooLittlePrecisionIsRefusedNotGuessed) {
+  // The same double integrator at 64 bits: p1 / p3 ~ 1e-30 spans more than 64 bits of the
+  // residual's size, so no P can carry the Lyapunov certificate there. A refusal, with a cause.
+  MatrixXd A = MatrixXd::Zero(2, 2), B = MatrixXd::Zero(2, 1), Q = MatrixXd::Identity(2, 2);
+  A(0, 1) = 1.0;
+  B(1, 0) = 1e-30;
+  MultiprecisionCareSolver mp(2, 1);
+  MultiprecisionCareOptions o;
+  o.bits = 64;
+  const MultiprecisionCareSummary& s = mp.Solve(A, B, Q, MatrixXd::Identity(1, 1), o);
+  EXPECT_FALSE(s.IsUsable());
+  EXPECT_NE(s.message.find("64 bits"), std::string::npos) << s.message;
+  Eigen::VectorXd u(1);
+  EXPECT_THROW(mp.ApplyGain(Eigen::VectorXd::Zero(2), u), InputError)
+      << "no certified gain exists yet";
+}
+
+TEST(MultiprecisionCare, TheCertificateRefusesTheAntiStabilisingRoot) {
+  // a = 1: roots p = (a +- sqrt(a^2 + b^2 q / r)) r / b^2. Warm-started at the negative
+  // (anti-stabilising) one, Newton-Kleinman stays there; only the stabilising root may be
+  // returned, and it must come from the sign function instead.
+  const double a = 1.0, b = 1.0, q = 1.0, r = 1.0;
+  const double root = std::sqrt(a * a + b * b * q / r);
+  const MatrixXd A = MatrixXd::Constant(1, 1, a), B = MatrixXd::Constant(1, 1, b),
+                 Q = MatrixXd::Constant(1, 1, q), R = MatrixXd::Constant(1, 1, r);
+  MultiprecisionCareSolver mp(1, 1);
+  mp.SetWarmStart(MatrixXd::Constant(1, 1, (a - root) * r / (b * b)));
+  const MultiprecisionCareSummary& s = mp.Solve(A, B, Q, R, MultiprecisionCareOptions{});
+  ASSERT_TRUE(s.IsUsable()) << s.message;
+  EXPECT_FALSE(s.warm_started);
+  EXPECT_GT(s.sign_iterations, 0);
+  EXPECT_NEAR(mp.P()(0, 0), (a + root) * r / (b * b), 4e-16 * (a + root));
+}
+
+TEST(MultiprecisionCare, WarmStartIsUsedAndGainIsApplied) {
+  // A nearby problem from the last solution: Newton-Kleinman, no sign function; the gain applied
+  // in the working precision agrees with the rounded K.
+  const double b = 1e-20;
+  const MatrixXd A = MatrixXd::Zero(1, 1), Q = MatrixXd::Constant(1, 1, 1.0),
+                 R = MatrixXd::Constant(1, 1, 1.0);
+  MultiprecisionCareSolver mp(1, 1);
+  ASSERT_TRUE(mp.Solve(A, MatrixXd::Constant(1, 1, b), Q, R, {}).IsUsable());
+  const MultiprecisionCareSummary& s =
+      mp.Solve(A, MatrixXd::Constant(1, 1, 1.001 * b), Q, R, MultiprecisionCareOptions{});
+  ASSERT_TRUE(s.IsUsable()) << s.message;
+  EXPECT_TRUE(s.warm_started);
+  EXPECT_EQ(s.sign_iterations, 0);
+  EXPECT_LE(s.newton_steps, 8) << "a warm start one step away converges quadratically";
+  Eigen::VectorXd u(1);
+  mp.ApplyGain(Eigen::VectorXd::Constant(1, 2.0), u);
+  EXPECT_NEAR(u(0), -2.0 * mp.K()(0, 0), 4e-16 * std::abs(u(0)));
+}
+
+TEST(MultiprecisionCare, ASolutionBeyondDoubleRangeIsSaidSoAndItsGainStillApplied) {
+  // x' = a x + b u, cost q x^2 + r u^2: p = (a + sqrt(a^2 + q b^2 / r)) r / b^2, about 2e320 with
+  // a = q = r = 1, b = 1e-160: beyond double's range, while K = b p / r = 2e160 is not. Found by
+  // fuzz_care_solver, which took the +-inf in the double view of P for a NaN-like failure.
+  const double b = 1e-160;
+  LinearPlant plant(MatrixXd::Constant(1, 1, 1.0), MatrixXd::Constant(1, 1, b));
+  NfocController c(plant, MatrixXd::Constant(1, 1, 1.0), MatrixXd::Constant(1, 1, 1.0));
+  PrecisionOptions precision;  // auto
+  c.set_precision(precision);
+  Eigen::VectorXd x = Eigen::VectorXd::Constant(1, 1e-150), u(1);
+  ASSERT_TRUE(c.Compute(x, u)) << c.last_summary().BriefReport();
+  const CareSummary& s = c.last_summary();
+  EXPECT_EQ(s.method, CareMethod::kMultiprecision);
+  EXPECT_FALSE(s.within_double_range);
+  EXPECT_NE(s.BriefReport().find("beyond double's range"), std::string::npos) << s.BriefReport();
+  EXPECT_TRUE(std::isinf(c.riccati_solution()(0, 0)));
+  // K is within range and correct to a few ulps (the closed form's square root term is 1 + 1e-320,
+  // so p = 2 r / b^2 to double's resolution); u = -K x with |u| = 2e10.
+  const double K = 2.0 / b;
+  EXPECT_NEAR(c.gain()(0, 0), K, 1e-15 * K);
+  EXPECT_NEAR(u(0), -K * x(0), 1e-15 * K * x(0));
+}
+
+TEST(MultiprecisionCare, OptionsAreValidated) {
+  MultiprecisionCareSolver mp(1, 1);
+  const MatrixXd I = MatrixXd::Identity(1, 1);
+  for (int bits : {63, 16385}) {
+    MultiprecisionCareOptions o;
+    o.bits = bits;
+    std::string why;
+    EXPECT_FALSE(o.IsValid(&why));
+    EXPECT_NE(why.find("bits"), std::string::npos);
+    EXPECT_THROW(mp.Solve(I, I, I, I, o), InputError);
+  }
+  EXPECT_THROW(mp.Solve(MatrixXd::Identity(2, 2), I, I, I, {}), InputError) << "wrong size";
+  EXPECT_THROW(MultiprecisionCareSolver(0, 1), InputError);
+  const MatrixXd nan = MatrixXd::Constant(1, 1, std::nan(""));
+  EXPECT_EQ(mp.Solve(nan, I, I, I, {}).status, CareStatus::kNonFiniteInput);
+  EXPECT_EQ(mp.Solve(I, I, I, -I, {}).status, CareStatus::kRNotPositiveDefinite);
+}
+
+TEST(PrecisionCounts, AddMergesBitsInOrderAndKeepsTheHighest) {
+  PrecisionCounts a{.double_updates = 10, .multiprecision = {{128, 2}, {512, 1}}, .max_bits = 512};
+  const PrecisionCounts b{
+      .double_updates = 5, .multiprecision = {{64, 1}, {128, 3}, {256, 4}}, .max_bits = 256};
+  a.Add(b);
+  EXPECT_EQ(a.double_updates, 15);
+  const std::vector<std::pair<int, long>> want = {{64, 1}, {128, 5}, {256, 4}, {512, 1}};
+  EXPECT_EQ(a.multiprecision, want);
+  EXPECT_EQ(a.max_bits, 512);
+  EXPECT_EQ(a.multiprecision_updates(), 11);
+}
+
+TEST(PrecisionOptions, ParseAndValidate) {
+  EXPECT_EQ(ParsePrecision("auto").mode, PrecisionMode::kAuto);
+  EXPECT_EQ(ParsePrecision("double").mode, PrecisionMode::kDouble);
+  const PrecisionOptions p = ParsePrecision("512");
+  EXPECT_EQ(p.mode, PrecisionMode::kFixed);
+  EXPECT_EQ(p.bits, 512);
+  EXPECT_EQ(p.ToString(), "512");
+  for (const char* bad : {"", "quad", "12.5", "63", "16385", "-256", "256x", "1e3"})
+    EXPECT_THROW(ParsePrecision(bad, "--precision"), InputError) << bad;
+  try {
+    ParsePrecision("quad", "--precision");
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "--precision");
+  }
+  PrecisionOptions cap;
+  cap.start_bits = 1024;
+  cap.max_bits = 512;
+  EXPECT_FALSE(cap.IsValid(nullptr));
+}
+
+// Section 4.3's saturated NFOC under the printed Q_c at 48 V from 60 deg: x6 winds up past 1e60
+// within 0.1 s, where double cannot certify any update, and the multiprecision path follows it
+// through to a balanced robot. dt = 2.5e-4 s, the coarsest step RK4 is stable at (the loop has a
+// pole near -6.8e3 rad/s), to keep the test to seconds.
+TwrRunResult Saturated60(const PrecisionOptions& precision) {
+  TwrScenario s;
+  s.saturation_V = kMaxonEc60Volts;
+  s.precision = precision;
+  CareSummary why;
+  auto e = TwrExperiment::Build(s, &why);
+  if (!e) throw std::runtime_error(why.BriefReport());
+  TwrRunOptions o;
+  o.pitch_deg = 60.0;
+  o.sim.dt = 2.5e-4;
+  return e->Run(o);
+}
+
+TEST(SaturatedNfoc, FollowsTheWindupAndComesOutStableAtTwoPrecisions) {
+  const TwrRunResult low = Saturated60(PrecisionOptions{});
+  ASSERT_TRUE(low.stable) << low.verdict;
+  ASSERT_TRUE(low.metrics.peak_abs_x6.has_value());
+  EXPECT_GT(*low.metrics.peak_abs_x6, 1e20) << "the run should pass through the windup";
+  ASSERT_TRUE(low.precision.has_value());
+  EXPECT_GT(low.precision->multiprecision_updates(), 100);
+  EXPECT_GT(low.precision->max_bits, 53);
+  EXPECT_LE(low.precision->max_bits, PrecisionOptions{}.max_bits);
+  EXPECT_GT(low.precision->double_updates, 0) << "double is still used where it certifies";
+
+  // Every multiprecision update at 1024 bits instead of the few hundred auto needs: if the
+  // trajectory depended on rounding in the CARE or the gain product, the pitch would move.
+  PrecisionOptions high;
+  high.start_bits = 1024;
+  const TwrRunResult hi = Saturated60(high);
+  ASSERT_TRUE(hi.stable) << hi.verdict;
+  ASSERT_EQ(hi.sim.trajectory.size(), low.sim.trajectory.size());
+  const double worst =
+      (hi.sim.trajectory.x.row(2) - low.sim.trajectory.x.row(2)).cwiseAbs().maxCoeff();
+  std::printf("largest pitch difference, auto from 128 bits vs from 1024 bits: %.3e rad\n", worst);
+  // 1e-9 rad: both certify P to a relative residual of 1e-12 at every update, and the x6 loop
+  // amplifies a gain difference by its windup; measured 7.9e-14 rad on this machine, so the
+  // bound leaves room for other libm and compilers.
+  EXPECT_LE(worst, 1e-9);
+}
+
+TEST(SaturatedNfoc, NearAxisPolesMiscountedByTheSignFunctionDoNotStopTheRun) {
+  // From 75 deg at 48 V (dt 2.5e-4 s), near t = 0.05 s (x6 about 1e96) the sign function
+  // counts 5 stable Hamiltonian eigenvalues of 6 at two precisions in a row: the slow poles sit
+  // within 7e-8 of the axis against ||H|| ~ 1e4, where its iteration barely moves them. A warm
+  // Newton-Kleinman start reached the tolerance there, so more precision certifies the update;
+  // the run used to stop at 0.05 s with "could not form a control".
+  TwrScenario s;
+  s.saturation_V = kMaxonEc60Volts;
+  CareSummary why;
+  auto e = TwrExperiment::Build(s, &why);
+  ASSERT_TRUE(e) << why.BriefReport();
+  TwrRunOptions o;
+  o.pitch_deg = 75.0;
+  o.sim.dt = 2.5e-4;
+  o.sim.duration = 0.07;
+  const TwrRunResult r = e->Run(o);
+  EXPECT_EQ(r.sim.status, RunStatus::kCompleted) << r.verdict;
+  ASSERT_TRUE(r.metrics.peak_abs_x6.has_value());
+  EXPECT_GT(*r.metrics.peak_abs_x6, 1e100) << "past the state where the miscount happened";
+}
+
+TEST(SaturatedNfoc, APrecisionThatCannotCertifyStopsTheRunNamingTheState) {
+  PrecisionOptions fixed;
+  fixed.mode = PrecisionMode::kFixed;
+  fixed.bits = 128;
+  const TwrRunResult r = Saturated60(fixed);
+  EXPECT_FALSE(r.stable);
+  EXPECT_EQ(r.sim.status, RunStatus::kControlFailed);
+  EXPECT_NE(r.sim.reason.find("precision_exhausted"), std::string::npos) << r.sim.reason;
+  EXPECT_NE(r.sim.reason.find("x6 = "), std::string::npos) << r.sim.reason;
+  EXPECT_NE(r.sim.reason.find("128 bits"), std::string::npos) << r.sim.reason;
+}
+
+}  // namespace
+}  // namespace nfoc
