@@ -8,11 +8,11 @@
 #include <vector>
 
 #include "nfoc/control/nfoc_controller.hpp"
-#include "nfoc/control/twr_controllers.hpp"
-#include "nfoc/experiments/twr_scenario.hpp"
 #include "nfoc/model/saturation.hpp"
-#include "nfoc/model/twr_model.hpp"
-#include "nfoc/sim/twr_run.hpp"
+#include "nfoc/twr/controllers.hpp"
+#include "nfoc/twr/model.hpp"
+#include "nfoc/twr/run.hpp"
+#include "nfoc/twr/scenario.hpp"
 
 namespace {
 

@@ -5,9 +5,9 @@
 
 #include "nfoc/control/lqr.hpp"
 #include "nfoc/control/nfoc_controller.hpp"
-#include "nfoc/control/twr_controllers.hpp"
 #include "nfoc/error.hpp"
-#include "nfoc/sim/twr_run.hpp"
+#include "nfoc/twr/controllers.hpp"
+#include "nfoc/twr/run.hpp"
 
 namespace nfoc {
 namespace {
@@ -93,6 +93,22 @@ TEST(Nfoc, NoActuationIsReportedNotThrown) {
     EXPECT_FALSE(d.controller);
     EXPECT_EQ(d.summary.status, CareStatus::kNotStabilisable) << d.summary.BriefReport();
   }
+}
+
+// Weights spanning 616 decades (a fuzzer's find): the Hamiltonian has eigenvalues on the
+// imaginary axis in double, and the multiprecision sign iteration never converges. Raising the
+// precision cannot change that, so the design stops after two precisions that say so instead of
+// climbing to the 4096-bit cap (over 30 s here before; the message names where it stopped).
+TEST(Nfoc, ANonConvergingSignIterationStopsTheEscalation) {
+  const TwrModel model(Ev3Spec().Resolve());
+  TwrWeights w;
+  w.Q << 1e308, 0, 0, 0, 1e-308;
+  w.R << 5e-30, 14;
+  const ControllerDesign d = DesignTwrController(ControllerKind::kNfoc, model, w);
+  EXPECT_FALSE(d.controller);
+  EXPECT_FALSE(d.summary.IsUsable());
+  EXPECT_NE(d.summary.message.find("agrees"), std::string::npos) << d.summary.message;
+  EXPECT_EQ(d.summary.message.find("the cap"), std::string::npos) << d.summary.message;
 }
 
 TEST(TwrWeights, RejectsBadWeightsByField) {

@@ -6,8 +6,8 @@
 #include <gtest/gtest.h>
 
 #include "nfoc/error.hpp"
-#include "nfoc/model/parameters.hpp"
-#include "nfoc/model/twr_model.hpp"
+#include "nfoc/twr/model.hpp"
+#include "nfoc/twr/parameters.hpp"
 
 namespace nfoc {
 namespace {

@@ -8,11 +8,11 @@
 #include "nfoc/control/clipped_controller.hpp"
 #include "nfoc/control/lqr.hpp"
 #include "nfoc/error.hpp"
-#include "nfoc/experiments/twr_scenario.hpp"
 #include "nfoc/model/saturation.hpp"
-#include "nfoc/model/twr_model.hpp"
 #include "nfoc/riccati/care.hpp"
-#include "nfoc/riccati/care_extended.hpp"
+#include "nfoc/riccati/care_multiprecision.hpp"
+#include "nfoc/twr/model.hpp"
+#include "nfoc/twr/scenario.hpp"
 
 namespace nfoc {
 namespace {
@@ -115,34 +115,48 @@ TEST(AugmentedCare, SolvedWithSmallResidualWhereTheSaturatedRunsGo) {
   }
 }
 
-TEST(AugmentedCare, BeyondDoubleItFailsWithACauseAndQuadGoesFurther) {
+TEST(AugmentedCare, BeyondDoubleItFailsWithACauseAndMultiprecisionCertifies) {
   // At x6 = 1e9 the Hamiltonian's slowest eigenvalues are within 1e-12 ||H|| of the imaginary
-  // axis: double must refuse with a cause (never return garbage); binary128 still solves it.
+  // axis: double must refuse with a cause (never return garbage); MPFR at 192 bits certifies.
   const AugmentedCareProblem p(1e9);
   CareWorkspace ws(6, 1);
   const CareSummary s = SolveCare(p.A, p.B, p.Q, p.R, CareOptions{}, ws);
   EXPECT_FALSE(s.IsUsable());
   EXPECT_FALSE(s.message.empty());
-  const ExtendedCareResult q = SolveCareExtended(p.A, p.B, p.Q, p.R, ExtendedPrecision::kQuad);
-  ASSERT_TRUE(q.ok) << q.message;
-  EXPECT_EQ(q.stable_count, 6);
-  // Residual evaluated in binary128: measured 2.3e-13 at 1e9 (it grows with x6); 1e-9 allows 3
-  // decades.
-  EXPECT_LE(q.relative_residual, 1e-9);
+  MultiprecisionCareSolver mp(6, 1);
+  MultiprecisionCareOptions o;
+  o.bits = 192;
+  const MultiprecisionCareSummary& q = mp.Solve(p.A, p.B, p.Q, p.R, o);
+  ASSERT_TRUE(q.IsUsable()) << q.message;
+  EXPECT_LE(q.relative_residual, 1e-12);
+  // P grows like x6^2 in its plant block: 1e9 squared is far beyond what double certified.
+  EXPECT_GT(mp.P().cwiseAbs().maxCoeff(), 1e12);
 }
 
-TEST(ExtendedCare, AgreesWithTheSchurMethodOnAWellConditionedProblem) {
+TEST(MultiprecisionCare, AgreesWithDoubleWhereBothCertify) {
+  // The linearised robot and the augmented one below the windup: double's Hamiltonian-Schur P
+  // and the MPFR P agree to 1e-12 relative (double's forward error is about cond * eps, and the
+  // condition of these problems is below 1e3, measured 2e-15 to 4e-13).
   const TwrModel model(Ev3Spec().Resolve());
   Eigen::MatrixXd A, B;
   model.Linearised(A, B);
   const Eigen::MatrixXd Q = TwrWeights{}.Q.asDiagonal(), R = TwrWeights{}.R.asDiagonal();
   CareWorkspace ws(5, 2);
   ASSERT_TRUE(SolveCare(A, B, Q, R, CareOptions{}, ws).IsUsable());
-  for (auto prec : {ExtendedPrecision::kLongDouble, ExtendedPrecision::kQuad}) {
-    const ExtendedCareResult e = SolveCareExtended(A, B, Q, R, prec);
-    ASSERT_TRUE(e.ok) << e.message;
-    // Both accurate to ~1e-12 relative on this problem (residual 1e-13, condition ~1e1).
-    EXPECT_LE((e.P - ws.P).norm(), 1e-9 * ws.P.norm()) << ToString(prec);
+  MultiprecisionCareSolver mp5(5, 2);
+  ASSERT_TRUE(mp5.Solve(A, B, Q, R, MultiprecisionCareOptions{}).IsUsable());
+  EXPECT_LE((mp5.P() - ws.P).norm(), 1e-12 * ws.P.norm());
+  // K = R^-1 B'P: cancellation in B'P lifts P's relative difference by up to ~10 (measured
+  // 1.0e-12 here), hence 1e-11.
+  EXPECT_LE((mp5.K() - ws.K).norm(), 1e-11 * ws.K.norm());
+  CareWorkspace ws6(6, 1);
+  for (double x6 : {1.0, 47.0, 1e3}) {
+    const AugmentedCareProblem p(x6);
+    ASSERT_TRUE(SolveCare(p.A, p.B, p.Q, p.R, CareOptions{}, ws6).IsUsable()) << x6;
+    MultiprecisionCareSolver mp(6, 1);
+    const MultiprecisionCareSummary& q = mp.Solve(p.A, p.B, p.Q, p.R, MultiprecisionCareOptions{});
+    ASSERT_TRUE(q.IsUsable()) << x6 << ": " << q.message;
+    EXPECT_LE((mp.P() - ws6.P).norm(), 1e-12 * ws6.P.norm()) << x6;
   }
 }
 

@@ -7,11 +7,11 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "nfoc/control/lqr.hpp"
-#include "nfoc/control/twr_controllers.hpp"
 #include "nfoc/error.hpp"
 #include "nfoc/model/linear_plant.hpp"
 #include "nfoc/sim/simulate.hpp"
-#include "nfoc/sim/twr_run.hpp"
+#include "nfoc/twr/controllers.hpp"
+#include "nfoc/twr/run.hpp"
 
 namespace nfoc {
 namespace {

@@ -1,6 +1,7 @@
 #include "nfoc/control/nfoc_controller.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <limits>
 #include <utility>
@@ -15,6 +16,75 @@
 #include "nfoc/riccati/care_fixed.hpp"
 
 namespace nfoc {
+
+bool PrecisionOptions::IsValid(std::string* why) const {
+  auto fail = [&](std::string text) {
+    if (why) *why = std::move(text);
+    return false;
+  };
+  constexpr int lo = MultiprecisionCareOptions::kMinBits, hi = MultiprecisionCareOptions::kMaxBits;
+  auto in_range = [&](int b) { return b >= lo && b <= hi; };
+  if (mode == PrecisionMode::kFixed && !in_range(bits))
+    return fail(fmt::format("bits must be in [{}, {}], got {}", lo, hi, bits));
+  if (mode == PrecisionMode::kAuto) {
+    if (!in_range(start_bits))
+      return fail(fmt::format("start_bits must be in [{}, {}], got {}", lo, hi, start_bits));
+    if (!in_range(max_bits))
+      return fail(fmt::format("max_bits must be in [{}, {}], got {}", lo, hi, max_bits));
+    if (start_bits > max_bits)
+      return fail(fmt::format("start_bits ({}) exceeds max_bits ({})", start_bits, max_bits));
+  }
+  return true;
+}
+
+std::string PrecisionOptions::ToString() const {
+  switch (mode) {
+    case PrecisionMode::kAuto:
+      return "auto";
+    case PrecisionMode::kDouble:
+      return "double";
+    case PrecisionMode::kFixed:
+      return std::to_string(bits);
+  }
+  return "unknown";
+}
+
+PrecisionOptions ParsePrecision(std::string_view text, std::string_view field) {
+  PrecisionOptions o;
+  if (text == "auto") return o;
+  if (text == "double") {
+    o.mode = PrecisionMode::kDouble;
+    return o;
+  }
+  int bits = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), bits);
+  o.mode = PrecisionMode::kFixed;
+  o.bits = bits;
+  if (ec != std::errc() || end != text.data() + text.size() || !o.IsValid(nullptr))
+    throw InputError(
+        field, fmt::format("expected auto, double or a whole number of bits in [{}, {}], "
+                           "got '{}'",
+                           MultiprecisionCareOptions::kMinBits, MultiprecisionCareOptions::kMaxBits,
+                           text));
+  return o;
+}
+
+long PrecisionCounts::multiprecision_updates() const {
+  long total = 0;
+  for (const auto& [bits, count] : multiprecision) total += count;
+  return total;
+}
+
+void PrecisionCounts::Add(const PrecisionCounts& other) {
+  double_updates += other.double_updates;
+  for (const auto& [bits, count] : other.multiprecision) {
+    auto it = std::find_if(multiprecision.begin(), multiprecision.end(),
+                           [bits = bits](const auto& e) { return e.first >= bits; });
+    if (it == multiprecision.end() || it->first != bits) it = multiprecision.insert(it, {bits, 0});
+    it->second += count;
+  }
+  max_bits = std::max(max_bits, other.max_bits);
+}
 
 namespace internal {
 
@@ -199,6 +269,8 @@ void NfocController::CertifiedSummary(double residual, int steps) {
   summary_.closed_loop_eigenvalues.setConstant(
       std::complex<double>(std::numeric_limits<double>::quiet_NaN(), 0.0));
   summary_.spectral_abscissa = std::numeric_limits<double>::quiet_NaN();
+  summary_.precision_bits = 53;
+  summary_.within_double_range = true;
 }
 
 // FixedCareSolver from the previous P; on false ws_.K is unspecified and ws_.P untouched, or the
@@ -277,6 +349,8 @@ bool NfocController::TryWarmUpdate() {
   for (int i = 0; i < n; ++i) summary_.closed_loop_eigenvalues(i) = {ws_.wr(i), ws_.wi(i)};
   summary_.spectral_abscissa = abscissa;
   summary_.refinement_steps_done = steps;
+  summary_.precision_bits = 53;
+  summary_.within_double_range = true;
   return true;
 }
 
@@ -287,59 +361,156 @@ const CareSummary& NfocController::UpdateGain(const ConstVecRef& x) {
     weights_symmetric_ = (internal::IsExactlySymmetric(Q_) || internal::IsSymmetric(Q_)) &&
                          (internal::IsExactlySymmetric(R_) || internal::IsSymmetric(R_));
   }
+  // The last usable P is the multiprecision path's best start should double fail below. The
+  // fixed-size warm path leaves ws_.P as it was when it fails; the n > 8 one uses it as scratch.
+  const bool keep = precision_.mode != PrecisionMode::kDouble && have_previous_P_;
   if (warm_.enabled && have_previous_P_) {
+    if (keep && !fast_) P_before_ = ws_.P;
     if (fast_ ? TryFixedSizeUpdate() : TryWarmUpdate()) {
       ++warm_solves_;
+      ++double_updates_;
+      mp_active_ = false;
       return summary_;
     }
     ++warm_fallbacks_;
   }
+  if (keep && (fast_ || !warm_.enabled)) P_before_ = ws_.P;
   summary_certified_ = false;
   SolveCare(A_, B_, Q_, R_, options_, ws_, summary_);  // the overload that reuses summary_
+  summary_.precision_bits = 53;
+  summary_.within_double_range = true;
   const CareStatus st = summary_.status;
-  if (fallback_ &&
-      (st == CareStatus::kImaginaryAxisEigenvalues || st == CareStatus::kSingularSolutionBasis ||
-       st == CareStatus::kInaccurate || st == CareStatus::kBackendFailure)) {
-    const ExtendedCareResult ext = SolveCareExtended(A_, B_, Q_, R_, *fallback_);
-    const std::string why = summary_.message;
-    // The failed solve's eigenvalues describe nothing: the fallback's closed loop gets its own,
-    // and a non-Hurwitz one is no success (found by fuzz_care_solver).
-    Eigen::VectorXcd eig;
-    if (ext.ok) {
-      const Eigen::MatrixXd K = R_.llt().solve(B_.transpose() * ext.P);
-      eig = Eigen::EigenSolver<Eigen::MatrixXd>(A_ - B_ * K, false).eigenvalues();
-    }
-    const bool hurwitz = ext.ok && eig.allFinite() && eig.real().maxCoeff() < 0.0;
-    if (ext.ok && ext.relative_residual <= options_.residual_tolerance && hurwitz) {
-      ws_.P = ext.P;
-      ws_.K = R_.llt().solve(B_.transpose() * ws_.P);
-      summary_.status = CareStatus::kSuccess;
-      summary_.relative_residual = ext.relative_residual;
-      summary_.closed_loop_eigenvalues = eig;
-      summary_.spectral_abscissa = eig.real().maxCoeff();
-      summary_.message = fmt::format("{} fallback after: {}", ToString(*fallback_), why);
-      ++fallbacks_used_;
-    } else if (ext.ok && !hurwitz) {
-      summary_.message =
-          fmt::format("{}; {} fallback's A - BK is not Hurwitz", why, ToString(*fallback_));
-    } else {
-      summary_.message =
-          fmt::format("{}; {} fallback failed too: {}", why, ToString(*fallback_),
-                      ext.ok ? fmt::format("residual {:.3e}", ext.relative_residual) : ext.message);
-    }
+  if (summary_.IsUsable()) {
+    ++double_updates_;
+    mp_active_ = false;
+  } else if (precision_.mode != PrecisionMode::kDouble &&
+             // kNotStabilisable too: its PBH rank test is at double's tolerance, and a certified
+             // solution in higher precision proves the pair stabilisable.
+             (st == CareStatus::kNotStabilisable || st == CareStatus::kImaginaryAxisEigenvalues ||
+              st == CareStatus::kSingularSolutionBasis || st == CareStatus::kInaccurate ||
+              st == CareStatus::kBackendFailure)) {
+    MultiprecisionUpdate(x, keep);
   }
-  have_previous_P_ = summary_.IsUsable();
+  have_previous_P_ = summary_.IsUsable() && internal::AllFinite(ws_.P);
   if (fast_) fast_->Invalidate();  // P came from elsewhere: the factorised operator is stale
   return summary_;
+}
+
+namespace {
+int RoundUpTo64(int bits) {
+  return (bits + 63) / 64 * 64;
+}
+constexpr int kTryLowerAfter = 16;  // certified updates in a row before a lower precision is tried
+}  // namespace
+
+// Double failed with summary_ saying why. Solves at the working precision the options choose,
+// raising it (kAuto) until the certificate holds or the cap is reached; after a run of updates
+// at one precision the next one tries a lower one first, since the windup's needs fall again.
+void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double_start) {
+  const std::string double_failure = summary_.BriefReport();
+  if (!mp_) mp_ = std::make_unique<MultiprecisionCareSolver>(A_.rows(), B_.cols());
+  // Coming from double, its last P is the nearest start; after a multiprecision update the
+  // solver's own unrounded P is.
+  if (!mp_active_ && have_double_start) mp_->SetWarmStart(P_before_);
+  const bool fixed = precision_.mode == PrecisionMode::kFixed;
+  MultiprecisionCareOptions mo;
+  mo.residual_tolerance = warm_.residual_tolerance;
+  const int held = fixed ? precision_.bits : (mp_bits_ > 0 ? mp_bits_ : precision_.start_bits);
+  mo.bits = held;
+  if (!fixed && mp_streak_ >= kTryLowerAfter && held > precision_.start_bits)
+    mo.bits = std::max(precision_.start_bits, RoundUpTo64(held * 4 / 5));
+  const MultiprecisionCareSummary* s = &mp_->Solve(A_, B_, Q_, R_, mo);
+  // An eigenvalue on the imaginary axis at two precisions in a row is the problem's, not the
+  // arithmetic's (B = 0, an unstabilisable mode): raising further would only cost time. Unless
+  // a warm start came within the tolerance: the sign function then miscounted eigenvalues
+  // close to the axis (its iteration barely moves those near |lambda| = 1), and the windup's
+  // slow poles are such.
+  // A sign iteration that never converges says the same: its rate depends on how near the axis
+  // the eigenvalues lie, not on the precision (a pathological config took 400 iterations at each
+  // of 17 precisions up to the cap).
+  auto axis_verdict = [](const MultiprecisionCareSummary& m) {
+    return !m.precision_short &&
+           (m.status == CareStatus::kImaginaryAxisEigenvalues || m.sign_iteration_exhausted);
+  };
+  int on_axis = axis_verdict(*s) ? 1 : 0;
+  while (!s->IsUsable() && !fixed && mo.bits < precision_.max_bits && on_axis < 2) {
+    mo.bits = mo.bits < held ? held
+                             : std::min(precision_.max_bits,
+                                        RoundUpTo64(std::max(mo.bits + 64, mo.bits * 5 / 4)));
+    s = &mp_->Solve(A_, B_, Q_, R_, mo);
+    on_axis = axis_verdict(*s) ? on_axis + 1 : 0;
+  }
+  if (!s->IsUsable() && on_axis >= 2) {  // double's verdict stands, with what was tried
+    summary_.message +=
+        fmt::format("; multiprecision up to {} bits agrees: {}", mo.bits, s->message);
+    mp_active_ = false;
+    return;
+  }
+  if (!s->IsUsable()) {
+    std::string state;
+    for (Eigen::Index i = 0; i < x.size(); ++i)
+      state += fmt::format("{}{} = {:.6g}", i ? ", " : "", plant_.StateName(i), x(i));
+    summary_.status = CareStatus::kPrecisionExhausted;
+    summary_.message =
+        fmt::format("at {}: no certified solution in double ({}) nor at {} bits ({}): {}", state,
+                    double_failure, mo.bits, fixed ? "the fixed precision" : "the cap", s->message);
+    summary_.precision_bits = mo.bits;
+    summary_.within_double_range = true;
+    mp_active_ = false;
+    return;
+  }
+  mp_streak_ = mo.bits == mp_bits_ ? mp_streak_ + 1 : 0;
+  mp_bits_ = mo.bits;
+  auto it = std::find_if(mp_counts_.begin(), mp_counts_.end(),
+                         [&](const auto& e) { return e.first >= mo.bits; });
+  if (it == mp_counts_.end() || it->first != mo.bits) it = mp_counts_.insert(it, {mo.bits, 0});
+  ++it->second;
+  ws_.P = mp_->P();
+  ws_.K = mp_->K();
+  summary_.status = CareStatus::kSuccess;
+  summary_.method = CareMethod::kMultiprecision;
+  summary_.message.clear();
+  summary_.relative_residual = s->relative_residual;
+  summary_.rcond = -1.0;
+  summary_.closed_loop_eigenvalues.setConstant(
+      std::complex<double>(std::numeric_limits<double>::quiet_NaN(), 0.0));
+  summary_.spectral_abscissa = std::numeric_limits<double>::quiet_NaN();
+  summary_.refinement_steps_done = s->newton_steps;
+  summary_.precision_bits = mo.bits;
+  summary_.within_double_range = ws_.P.allFinite() && ws_.K.allFinite();
+  mp_active_ = true;
+}
+
+void NfocController::set_precision(const PrecisionOptions& options) {
+  if (std::string why; !options.IsValid(&why)) throw InputError("precision", why);
+  precision_ = options;
+}
+
+PrecisionCounts NfocController::precision_counts() const {
+  PrecisionCounts c;
+  c.double_updates = double_updates_;
+  c.multiprecision = mp_counts_;
+  c.max_bits = mp_counts_.empty() ? (double_updates_ > 0 ? 53 : 0) : mp_counts_.back().first;
+  return c;
 }
 
 void NfocController::Reset() {
   have_previous_P_ = false;
   if (fast_) fast_->Reset();
+  mp_active_ = false;
+  if (mp_) mp_->Reset();
+  mp_bits_ = 0;
+  mp_streak_ = 0;
+  double_updates_ = 0;
+  mp_counts_.clear();
 }
 
 bool NfocController::Compute(const ConstVecRef& x, VecRef u) {
   if (!UpdateGain(x).IsUsable()) return false;
+  if (mp_active_) {  // K's entries may be 1e70 against x6's: the sum in the working precision
+    mp_->ApplyGain(x, u);
+    return true;
+  }
   // Coefficient-wise (m dot products of length n): the general product for these runtime sizes
   // is a gemv call with a memset, about 3 % of a warm update's instructions.
   u.noalias() = -ws_.K.lazyProduct(x);

@@ -6,7 +6,6 @@
 #include <fmt/format.h>
 
 #include "nfoc/error.hpp"
-#include "nfoc/model/twr_model.hpp"
 
 namespace nfoc {
 

@@ -67,17 +67,55 @@ void SimulationOptions::Validate() const {
                                  summary_rows.size()));
   for (double v : summary_thresholds)
     if (std::isnan(v)) throw InputError("summary_thresholds", "must not be NaN");
+  for (double v : state_limits)
+    if (!(v > 0.0) || std::isinf(v))
+      throw InputError("state_limits", fmt::format("each must be finite and > 0, got {}", v));
+  if (!(control_period >= 0.0) || std::isinf(control_period))
+    throw InputError("control_period",
+                     fmt::format("must be finite and >= 0 (0: none), got {}", control_period));
+  if (control_period == 0.0) {
+    if (compute_delay) throw InputError("compute_delay", "needs a control_period > 0");
+    return;
+  }
+  if (dt > kMaxSampledDt)
+    throw InputError(
+        "dt", fmt::format("must be at most {} s with a control period, got {}", kMaxSampledDt, dt));
+  if (control_period > duration)
+    throw InputError("control_period",
+                     fmt::format("must not exceed duration ({} > {})", control_period, duration));
+  // A relative tolerance far above the rounding of T/dt (0.004 / 1e-4 is 40.000000000000007)
+  // and far below any step a user could mean.
+  const double ratio = control_period / dt;
+  if (std::abs(ratio - std::round(ratio)) > 1e-9 * ratio)
+    throw InputError("control_period",
+                     fmt::format("must be a whole multiple of dt = {} s, got {} s ({:.6g} steps)",
+                                 dt, control_period, ratio));
+}
+
+void Rk4Step(const SdcPlant& plant, const Eigen::VectorXd& u, double h, Eigen::VectorXd& x,
+             Eigen::VectorXd& k1, Eigen::VectorXd& k2, Eigen::VectorXd& k3, Eigen::VectorXd& k4,
+             Eigen::VectorXd& xs) {
+  plant.Dynamics(x, u, k1);
+  xs = x + 0.5 * h * k1;
+  plant.Dynamics(xs, u, k2);
+  xs = x + 0.5 * h * k2;
+  plant.Dynamics(xs, u, k3);
+  xs = x + h * k3;
+  plant.Dynamics(xs, u, k4);
+  x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
 }
 
 namespace {
 
-// Stops a run: returns false and fills status/reason when x or u is unusable.
-bool CheckState(const SimulationOptions& options, const Eigen::VectorXd& x, SimulationResult& r) {
-  // Every step passes: one pass says x is finite and within state_limit (a NaN fails the
-  // comparison, and state_limit is finite), leaving only the bounds; failures take the full path
+// Stops a run: returns false and fills status/reason when x or u is unusable. limits has one
+// entry per state (SimulationOptions::state_limits, or state_limit throughout).
+bool CheckState(const SimulationOptions& options, const Eigen::VectorXd& limits,
+                const Eigen::VectorXd& x, SimulationResult& r) {
+  // Every step passes: one pass says x is finite and within its limits (a NaN fails the
+  // comparison, and the limits are finite), leaving only the bounds; failures take the full path
   // below, which names the first test failed.
   bool within = true;
-  for (Eigen::Index i = 0; i < x.size(); ++i) within &= std::abs(x(i)) <= options.state_limit;
+  for (Eigen::Index i = 0; i < x.size(); ++i) within &= std::abs(x(i)) <= limits(i);
   if (within) {
     for (const auto& b : options.divergence_bounds)
       if (std::abs(x(b.index)) > b.limit) within = false;
@@ -95,10 +133,12 @@ bool CheckState(const SimulationOptions& options, const Eigen::VectorXd& x, Simu
       return false;
     }
   }
-  if (x.cwiseAbs().maxCoeff() > options.state_limit) {
-    r.status = RunStatus::kDiverged;
-    r.reason = fmt::format("a state exceeded {:.0e} in magnitude", options.state_limit);
-    return false;
+  for (Eigen::Index i = 0; i < x.size(); ++i) {
+    if (std::abs(x(i)) > limits(i)) {
+      r.status = RunStatus::kDiverged;
+      r.reason = fmt::format("|x{}| exceeded {:.0e}", i + 1, limits(i));
+      return false;
+    }
   }
   return true;
 }
@@ -211,6 +251,135 @@ class Recorder {
   bool first_ = true;
 };
 
+// The sampled-data loop (SimulationOptions::control_period > 0) after x0 passed CheckState: the
+// law evaluated at every p-th step only, its output held over the p steps between.
+void RunSampled(const SdcPlant& plant, Controller& controller, Eigen::VectorXd& x,
+                const SimulationOptions& options, const Eigen::VectorXd& limits, Eigen::Index steps,
+                SimulationResult& r, Recorder& rec) {
+  const Eigen::Index n = x.size(), m = controller.input_dim();
+  const auto p = static_cast<Eigen::Index>(std::llround(options.control_period / options.dt));
+  const Eigen::VectorXd no_u = Eigen::VectorXd::Zero(m);
+  // held: the input over the current period; pending (compute delay only): the control computed
+  // at this sample, applied from the next.
+  Eigen::VectorXd held = no_u, pending = no_u, u(m);
+  auto sample = [&](const Eigen::VectorXd& xs) {
+    if (!controller.Compute(xs, u)) {
+      ControlFailed(controller, r);
+      return false;
+    }
+    ++r.control_updates;
+    if (!u.allFinite()) {
+      r.status = RunStatus::kNonFinite;
+      r.reason = "the control became non-finite";
+      return false;
+    }
+    if (options.compute_delay) {
+      held = pending;
+      pending = u;
+    } else {
+      held = u;
+    }
+    return true;
+  };
+  // As the continuous-update loop: the last sample records the control applied from t_steps on
+  // (a new sample's only when t_steps is a sample instant).
+  auto finish = [&] {
+    Eigen::VectorXd u_last = held;
+    if (steps % p == 0) {
+      if (options.compute_delay)
+        u_last = pending;
+      else if (controller.Compute(x, u) && u.allFinite())
+        u_last = u;
+    }
+    rec.Sample(steps, x, u_last);
+    rec.Finish(steps);
+  };
+
+  if (options.integrator == Integrator::kRk4) {
+    const double h = options.dt;
+    Eigen::VectorXd k1(n), k2(n), k3(n), k4(n), xs(n);
+    for (Eigen::Index k = 0; k < steps; ++k) {
+      if (k % p == 0 && !sample(x)) {
+        rec.Sample(k, x, no_u);
+        rec.Finish(k);
+        return;
+      }
+      rec.Sample(k, x, held);
+      Rk4Step(plant, held, h, x, k1, k2, k3, k4, xs);
+      if (!CheckState(options, limits, x, r)) {
+        rec.Sample(k + 1, x, no_u);
+        rec.Finish(k + 1);
+        return;
+      }
+    }
+    finish();
+    return;
+  }
+
+  // Adaptive: Dormand-Prince over each period under the held control, restarted at every sample
+  // (the right-hand side jumps there).
+  namespace odeint = boost::numeric::odeint;
+  using State = std::vector<double>;
+  State s(x.data(), x.data() + n);
+  Eigen::VectorXd xs(n), dx(n);
+  auto rhs = [&](const State& y, State& dydt, double /*t*/) {
+    xs = Eigen::Map<const Eigen::VectorXd>(y.data(), n);
+    if (!xs.allFinite()) throw StopRun{};
+    plant.Dynamics(xs, held, dx);
+    Eigen::Map<Eigen::VectorXd>(dydt.data(), n) = dx;
+  };
+  Eigen::Index last = 0;  // the last sample recorded
+  try {
+    for (Eigen::Index k0 = 0; k0 < steps; k0 += p) {
+      const Eigen::Index k1 = std::min(k0 + p, steps);
+      x = Eigen::Map<const Eigen::VectorXd>(s.data(), n);
+      if (!sample(x)) {
+        rec.Sample(k0, x, no_u);
+        rec.Finish(k0);
+        return;
+      }
+      rec.Sample(k0, x, held);
+      last = k0;
+      // Samples strictly inside the period; k1 is the next period's first (or the last sample).
+      auto observer = [&](const State& y, double t) {
+        const Eigen::Index idx = k0 + static_cast<Eigen::Index>(std::llround(t / options.dt));
+        if (idx <= last || idx >= k1) return;
+        last = idx;
+        xs = Eigen::Map<const Eigen::VectorXd>(y.data(), n);
+        if (!CheckState(options, limits, xs, r)) {
+          rec.Sample(idx, xs, no_u);
+          throw StopRun{};
+        }
+        rec.Sample(idx, xs, held);
+      };
+      auto stepper = odeint::make_controlled(options.absolute_tolerance, options.relative_tolerance,
+                                             odeint::runge_kutta_dopri5<State>());
+      // Local time from 0: the observer's times are then whole multiples of dt to rounding.
+      odeint::integrate_const(stepper, rhs, s, 0.0, static_cast<double>(k1 - k0) * options.dt,
+                              options.dt, observer);
+      x = Eigen::Map<const Eigen::VectorXd>(s.data(), n);
+      if (!CheckState(options, limits, x, r)) {
+        rec.Sample(k1, x, no_u);
+        rec.Finish(k1);
+        return;
+      }
+    }
+  } catch (const StopRun&) {
+    if (r.status == RunStatus::kCompleted) {
+      r.status = RunStatus::kNonFinite;
+      r.reason = "the state became non-finite";
+    }
+    rec.Finish(last);
+    return;
+  } catch (const odeint::step_adjustment_error& e) {
+    r.status = RunStatus::kDiverged;
+    r.reason = fmt::format("adaptive integrator could not meet its tolerance: {}", e.what());
+    rec.Finish(last);
+    return;
+  }
+  finish();
+}
+
 }  // namespace
 
 SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const ConstVecRef& x0,
@@ -230,6 +399,13 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
     if (std::isnan(b.limit))
       throw InputError("divergence_bounds", fmt::format("the limit on x{} is NaN", b.index + 1));
   }
+  if (!options.state_limits.empty() && static_cast<Eigen::Index>(options.state_limits.size()) != n)
+    throw InputError("state_limits",
+                     fmt::format("has {} entries for {} states", options.state_limits.size(), n));
+  const Eigen::VectorXd limits =
+      options.state_limits.empty()
+          ? Eigen::VectorXd::Constant(n, options.state_limit)
+          : Eigen::Map<const Eigen::VectorXd>(options.state_limits.data(), n).eval();
   for (Eigen::Index i : options.summary_rows)
     if (options.record == Record::kSummary && (i < 0 || i >= n))
       throw InputError("summary_rows",
@@ -244,9 +420,13 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
 
   Eigen::VectorXd x = x0, u(m);
   Eigen::Index k = 0;
-  if (!CheckState(options, x, r)) {
+  if (!CheckState(options, limits, x, r)) {
     rec.Sample(0, x, no_u);
     rec.Finish(0);
+    return r;
+  }
+  if (options.control_period > 0.0) {
+    RunSampled(plant, controller, x, options, limits, steps, r, rec);
     return r;
   }
 
@@ -269,15 +449,8 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
         return r;
       }
       rec.Sample(k, x, u);
-      plant.Dynamics(x, u, k1);
-      xs = x + 0.5 * h * k1;
-      plant.Dynamics(xs, u, k2);
-      xs = x + 0.5 * h * k2;
-      plant.Dynamics(xs, u, k3);
-      xs = x + h * k3;
-      plant.Dynamics(xs, u, k4);
-      x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-      if (!CheckState(options, x, r)) {
+      Rk4Step(plant, u, h, x, k1, k2, k3, k4, xs);
+      if (!CheckState(options, limits, x, r)) {
         rec.Sample(k + 1, x, no_u);
         rec.Finish(k + 1);
         return r;
@@ -316,7 +489,7 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
     if (idx > steps || idx <= recorded) return;
     recorded = idx;
     xs = Eigen::Map<const Eigen::VectorXd>(y.data(), n);
-    if (!CheckState(options, xs, r)) {
+    if (!CheckState(options, limits, xs, r)) {
       rec.Sample(idx, xs, no_u);
       throw StopRun{};
     }

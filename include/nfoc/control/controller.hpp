@@ -32,4 +32,20 @@ class Controller {
   virtual const CareSummary& last_summary() const = 0;
 };
 
+/// A controller around another (measurement noise, sensors, a trace): forwards everything but
+/// Compute(). @p inner must outlive the wrapper.
+class ControllerWrapper : public Controller {
+ public:
+  explicit ControllerWrapper(Controller& inner) : inner_(inner) {}
+  Eigen::Index state_dim() const override { return inner_.state_dim(); }
+  Eigen::Index input_dim() const override { return inner_.input_dim(); }
+  std::string name() const override { return inner_.name(); }
+  void Reset() override { inner_.Reset(); }
+  const Eigen::MatrixXd& gain() const override { return inner_.gain(); }
+  const CareSummary& last_summary() const override { return inner_.last_summary(); }
+
+ protected:
+  Controller& inner_;
+};
+
 }  // namespace nfoc

@@ -3,19 +3,19 @@
 // A(x), B(x) (and Q(x), R(x)) at the current state, solve the CARE, apply u = -R^-1 B' P x.
 #include <functional>
 #include <memory>
-#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Core>
 
 #include "nfoc/control/controller.hpp"
 #include "nfoc/model/plant.hpp"
 #include "nfoc/riccati/care.hpp"
-#include "nfoc/riccati/care_extended.hpp"
+#include "nfoc/riccati/care_multiprecision.hpp"
 
 namespace nfoc {
-
-/// Optional state-dependent weights: writes Q(x) and R(x) in place (already sized).
-using WeightSchedule = std::function<void(const ConstVecRef& x, MatRef Q, MatRef R)>;
 
 /// Warm-started gain update: consecutive updates see nearby states, so the previous P is close to
 /// the new solution and a few Newton steps from it replace the Hamiltonian Schur solve. For
@@ -34,6 +34,37 @@ struct WarmStartOptions {
   /// the far starts of the 48 V run Newton needs 7 or 8, and a fallback then costs the wasted
   /// steps plus the reference solve (6 fell back 23 times per 10 000 updates there, 8 once).
   int max_iterations = 8;
+};
+
+/// Where double precision cannot certify a solution (the saturated robot's windup), NFOC solves
+/// the frozen CARE in MPFR (MultiprecisionCareSolver) and forms u = -K x in that precision.
+enum class PrecisionMode {
+  kAuto,    ///< double first; else the working precision is raised until a solution certifies
+  kDouble,  ///< double only: such an update fails (the run stops as kControlFailed)
+  kFixed,   ///< double first; else exactly PrecisionOptions::bits, no raising
+};
+
+struct PrecisionOptions {
+  PrecisionMode mode = PrecisionMode::kAuto;
+  int bits = 256;        ///< kFixed: the working precision [bits]
+  int start_bits = 128;  ///< kAuto: the first precision tried after double fails
+  int max_bits = 4096;   ///< kAuto: the cap; beyond it the update fails as kPrecisionExhausted
+  /// Bits within [MultiprecisionCareOptions::kMinBits, kMaxBits], start_bits <= max_bits.
+  bool IsValid(std::string* why) const;
+  /// "auto", "double" or the fixed number of bits.
+  std::string ToString() const;
+};
+/// "auto", "double" or a whole number of bits in [64, 16384]. @throws InputError naming @p field.
+PrecisionOptions ParsePrecision(std::string_view text, std::string_view field = "precision");
+
+/// Updates by the precision that certified them, since the last Reset() (a run's own counts).
+struct PrecisionCounts {
+  long double_updates = 0;
+  std::vector<std::pair<int, long>> multiprecision;  ///< (bits, updates), bits ascending
+  int max_bits = 0;  ///< highest working precision that certified an update; 53 double only, 0 none
+  long multiprecision_updates() const;
+  /// Adds another run's counts (a sweep's total): counts summed, the highest precision kept.
+  void Add(const PrecisionCounts& other);
 };
 
 namespace internal {
@@ -60,12 +91,12 @@ class NfocController final : public Controller {
   /// Freezes at @p x and solves; the gain lands in gain(). Returns the summary.
   const CareSummary& UpdateGain(const ConstVecRef& x);
 
-  /// When the double-precision solve fails for numerical reasons (eigenvalues too near the
-  /// imaginary axis, a singular basis, an inaccurate result), solve again in @p precision.
-  /// A fallback whose own residual exceeds the CARE options' tolerance still fails.
-  void set_extended_fallback(std::optional<ExtendedPrecision> precision) { fallback_ = precision; }
-  /// Updates that needed the fallback, since construction.
-  long fallbacks_used() const { return fallbacks_used_; }
+  /// What happens when the double-precision solve fails for numerical reasons (eigenvalues too
+  /// near the imaginary axis, a singular basis, an inaccurate result). @throws InputError.
+  void set_precision(const PrecisionOptions& options);
+  const PrecisionOptions& precision() const { return precision_; }
+  /// Since the last Reset() (Simulate resets at the start of every run).
+  PrecisionCounts precision_counts() const;
 
   /// Warm start in front of the reference solve (on by default, see WarmStartOptions).
   /// @throws InputError for a tolerance outside (0, 1) or max_iterations outside [1, 20].
@@ -94,8 +125,14 @@ class NfocController final : public Controller {
   WeightSchedule schedule_;
   CareWorkspace ws_;
   CareSummary summary_;
-  std::optional<ExtendedPrecision> fallback_;
-  long fallbacks_used_ = 0;
+  PrecisionOptions precision_;
+  std::unique_ptr<MultiprecisionCareSolver> mp_;  // made at the first update double cannot solve
+  bool mp_active_ = false;                        // the last update was solved by mp_
+  int mp_bits_ = 0;                               // where the next multiprecision update starts
+  int mp_streak_ = 0;                             // updates certified at mp_bits_ in a row
+  long double_updates_ = 0;
+  std::vector<std::pair<int, long>> mp_counts_;  // (bits, updates), bits ascending
+  Eigen::MatrixXd P_before_;  // the last usable P, kept across a failed reference solve
   WarmStartOptions warm_;
   bool have_previous_P_ = false;    // ws_.P holds the last usable solution
   bool weights_symmetric_ = false;  // of Q_ and R_, checked when they change
@@ -110,6 +147,7 @@ class NfocController final : public Controller {
   bool TryWarmUpdate();
   bool TryFixedSizeUpdate();
   void CertifiedSummary(double residual, int steps);
+  void MultiprecisionUpdate(const ConstVecRef& x, bool have_double_start);
 };
 
 }  // namespace nfoc

@@ -2,6 +2,8 @@
 // A generic plant in state-dependent-coefficient (SDC) form, x' = A(x) x + B(x) u.
 // NFOC needs only Factorise(); the simulator integrates Dynamics(). They are separate on purpose:
 // a factorisation is a design choice (many A(x) give the same f), the dynamics are not.
+#include <cmath>
+#include <functional>
 #include <string>
 
 #include <Eigen/Core>
@@ -12,6 +14,16 @@ using VecRef = Eigen::Ref<Eigen::VectorXd>;
 using ConstVecRef = Eigen::Ref<const Eigen::VectorXd>;
 using MatRef = Eigen::Ref<Eigen::MatrixXd>;
 using ConstMatRef = Eigen::Ref<const Eigen::MatrixXd>;
+
+/// sin(x)/x, accurate to rounding for every x including 0: the term SDC factorisations divide
+/// by a state with (reading-notes item 3). Below 1e-4 the two-term series is exact to rounding.
+inline double Sinc(double x) {
+  return std::abs(x) < 1e-4 ? 1.0 - x * x / 6.0 : std::sin(x) / x;
+}
+
+/// Optional state-dependent weights of the optimal-control problem posed on a plant: writes
+/// Q(x) (n x n) and R(x) (m x m) in place, already sized.
+using WeightSchedule = std::function<void(const ConstVecRef& x, MatRef Q, MatRef R)>;
 
 class SdcPlant {
  public:
@@ -34,7 +46,11 @@ class SdcPlant {
   }
 
   /// Short name of state i for tables and CSV headers.
-  virtual std::string StateName(Eigen::Index i) const { return "x" + std::to_string(i + 1); }
+  // append, not "x" + std::string: GCC 12's -O3 -Wrestrict false positive on the latter fails
+  // consumers built with -Werror.
+  virtual std::string StateName(Eigen::Index i) const {
+    return std::string("x").append(std::to_string(i + 1));
+  }
 };
 
 /// Central-difference Jacobians of f at (x0, u0): A = df/dx, B = df/du. Step h relative to

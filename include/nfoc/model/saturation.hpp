@@ -6,7 +6,6 @@
 
 #include <Eigen/Core>
 
-#include "nfoc/control/nfoc_controller.hpp"
 #include "nfoc/model/plant.hpp"
 
 namespace nfoc {

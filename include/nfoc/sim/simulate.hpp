@@ -5,6 +5,10 @@
 //  - kAdaptive: Dormand-Prince 5(4) with error control (Boost.Odeint), the control law evaluated
 //    at every stage: the continuous-time closed loop, i.e. the dt -> 0 limit of kRk4, used to
 //    check how much an answer owes to the step.
+// With SimulationOptions::control_period = T > 0 the loop is sampled-data instead: the law is
+// evaluated at t_j = j T only and its output held (zero-order hold), optionally one period late;
+// between samples the plant is integrated by RK4 steps of dt or by Dormand-Prince under the held
+// control. This is how a digital controller (the EV3's 4 ms loop) acts on the robot.
 #include <string>
 #include <vector>
 
@@ -45,7 +49,9 @@ struct DivergenceBound {
 };
 
 struct SimulationOptions {
-  double dt = 1e-3;        ///< control update period and RK4 step [s]; output spacing for adaptive
+  /// RK4 step [s] (and the control update period when control_period = 0); output spacing for
+  /// adaptive. At most kMaxSampledDt with a control period.
+  double dt = 1e-3;
   double duration = 10.0;  ///< [s]
   Integrator integrator = Integrator::kRk4;
   double relative_tolerance = 1e-8;   ///< adaptive only
@@ -53,6 +59,10 @@ struct SimulationOptions {
   std::vector<DivergenceBound> divergence_bounds;
   /// Any |x_i| above this is divergence whatever the bounds say (keeps runs finite).
   double state_limit = 1e12;
+  /// Per state, in place of state_limit (empty: state_limit for every state). Each > 0 and not
+  /// NaN; a state that may legitimately grow huge (the saturated model's x6) can take DBL_MAX,
+  /// which still stops the run when it overflows.
+  std::vector<double> state_limits;
   Record record = Record::kTrajectory;
   /// kSummary only: the state indices followed (SimulationSummary::rows), each in
   /// [0, state_dim); Simulate() rejects others.
@@ -61,11 +71,28 @@ struct SimulationOptions {
   std::vector<double> summary_thresholds;
   /// kSummary only: the settling band as a fraction of a row's peak (SummaryRow), in (0, 1].
   double settling_band_fraction = 0.02;
+  /// Controller sample period T [s]. 0: the control is updated every step dt (kRk4) or
+  /// continuously (kAdaptive), the paper's procedure. > 0: the sampled-data loop described at
+  /// the top of this file; T must be a whole multiple of dt (to 1e-9 relative) and dt at most
+  /// kMaxSampledDt, so the plant between samples is resolved whatever T is.
+  double control_period = 0.0;
+  /// control_period > 0 only: the control computed from the sample at t_j is applied over
+  /// [t_{j+1}, t_{j+2}) (one period of computation), and the input over [0, T) is zero.
+  bool compute_delay = false;
 
   /// @throws InputError naming the field (dt, duration, tolerances, settling_band_fraction,
-  /// summary_thresholds) when out of range.
+  /// summary_thresholds, control_period, compute_delay) when out of range.
   void Validate() const;
 };
+
+/// One classical RK4 step h [s] of x' = f(x, u) with u held over it, in place on @p x;
+/// k1..k4 and xs are scratch of x's size (no allocation once sized).
+void Rk4Step(const SdcPlant& plant, const Eigen::VectorXd& u, double h, Eigen::VectorXd& x,
+             Eigen::VectorXd& k1, Eigen::VectorXd& k2, Eigen::VectorXd& k3, Eigen::VectorXd& k4,
+             Eigen::VectorXd& xs);
+
+/// The largest RK4 step allowed with a control period [s].
+inline constexpr double kMaxSampledDt = 1e-3;
 
 /// Samples at t_k = k dt: x.col(k), u.col(k) = the control applied from t_k on, v.col(k) the
 /// physical input it amounts to (SdcPlant::PhysicalInput; equal to u for most plants).
@@ -108,15 +135,16 @@ struct SimulationSummary {
 
 struct SimulationResult {
   RunStatus status = RunStatus::kCompleted;
-  std::string reason;      ///< empty when completed
-  double stop_time = 0.0;  ///< last recorded time
-  long control_updates = 0;
+  std::string reason;         ///< empty when completed
+  double stop_time = 0.0;     ///< last recorded time
+  long control_updates = 0;   ///< evaluations of the control law (one a sample when sampled)
   Trajectory trajectory;      ///< only the samples reached; empty unless Record::kTrajectory
   SimulationSummary summary;  ///< empty unless Record::kSummary
 };
 
-/// @throws InputError when options are invalid, x0 has the wrong size, or a summary row or a
-/// divergence bound's index is out of range (or the bound's limit is NaN).
+/// @throws InputError when options are invalid, x0 has the wrong size, state_limits is neither
+/// empty nor one per state, or a summary row or a divergence bound's index is out of range (or
+/// the bound's limit is NaN).
 SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const ConstVecRef& x0,
                           const SimulationOptions& options);
 
