@@ -18,7 +18,7 @@
 #include "cli_run.hpp"
 
 #include "nfoc/error.hpp"
-#include "nfoc/experiments/basin.hpp"
+#include "nfoc/twr/basin.hpp"
 
 namespace nfoc {
 namespace {

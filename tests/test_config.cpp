@@ -9,7 +9,7 @@
 #include <unistd.h>
 
 #include "nfoc/error.hpp"
-#include "nfoc/io/config.hpp"
+#include "nfoc/twr/config.hpp"
 
 namespace nfoc {
 namespace {

@@ -11,13 +11,13 @@
 #include <gtest/gtest.h>
 
 #include "nfoc/analysis/controllability.hpp"
-#include "nfoc/analysis/controllability_figures.hpp"
-#include "nfoc/analysis/controllability_map.hpp"
 #include "nfoc/error.hpp"
 #include "nfoc/io/gnuplot.hpp"
 #include "nfoc/model/saturation.hpp"
-#include "nfoc/model/twr_model.hpp"
-#include "nfoc/sim/twr_run.hpp"
+#include "nfoc/twr/controllability_figures.hpp"
+#include "nfoc/twr/controllability_map.hpp"
+#include "nfoc/twr/model.hpp"
+#include "nfoc/twr/run.hpp"
 
 namespace nfoc {
 namespace {

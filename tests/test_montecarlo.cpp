@@ -21,11 +21,11 @@
 #include "cli_run.hpp"
 
 #include "nfoc/control/lqr.hpp"
-#include "nfoc/control/measured_controller.hpp"
 #include "nfoc/error.hpp"
-#include "nfoc/experiments/monte_carlo.hpp"
-#include "nfoc/experiments/range_search.hpp"
-#include "nfoc/experiments/twr_scenario.hpp"
+#include "nfoc/twr/measured_controller.hpp"
+#include "nfoc/twr/monte_carlo.hpp"
+#include "nfoc/twr/range.hpp"
+#include "nfoc/twr/scenario.hpp"
 
 #include "alloc_counter.hpp"
 

@@ -1,11 +1,12 @@
 // The range search on probes whose boundary is known exactly.
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 
 #include <gtest/gtest.h>
 
 #include "nfoc/error.hpp"
-#include "nfoc/experiments/range_search.hpp"
+#include "nfoc/twr/range.hpp"
 
 namespace nfoc {
 namespace {
@@ -13,7 +14,7 @@ namespace {
 StabilityProbe Threshold(double boundary, std::atomic<int>* calls = nullptr) {
   return [boundary, calls](double pitch, unsigned) {
     if (calls) ++*calls;
-    return RangeProbe{pitch, pitch < boundary, pitch < boundary ? "stable" : "fell"};
+    return RangeProbe{pitch, pitch < boundary, pitch < boundary ? "stable" : "fell", {}};
   };
 }
 
@@ -27,6 +28,34 @@ TEST(RangeSearch, FindsAnAnalyticBoundaryToTheResolution) {
     EXPECT_NEAR(*r.first_unstable_deg - *r.last_stable_deg, 0.01, 1e-9);
     EXPECT_EQ(r.failure_verdict, "fell");
   }
+}
+
+TEST(RangeSearch, TheResultTotalsItsProbesNumerics) {
+  // Each probe reports one double update, one at 128 bits above 40 deg, and |x6| = its pitch:
+  // the totals are then the probe count, the count above 40 deg, and the largest pitch probed.
+  const StabilityProbe probe = [](double pitch, unsigned) {
+    RunNumerics n;
+    n.precision = PrecisionCounts{.double_updates = 1, .multiprecision = {}, .max_bits = 53};
+    if (pitch > 40.0) {
+      n.precision->multiprecision = {{128, 1}};
+      n.precision->max_bits = 128;
+    }
+    n.peak_abs_x6 = pitch;
+    return RangeProbe{pitch, pitch < 52.3, "", n};
+  };
+  const RangeResult r = FindStabilisationLimit(probe, RangeSearchOptions{});
+  ASSERT_TRUE(r.numerics.precision);
+  long above = 0;
+  double highest = 0.0;
+  for (const RangeProbe& p : r.probes) {
+    above += p.pitch_deg > 40.0 ? 1 : 0;
+    highest = std::max(highest, p.pitch_deg);
+  }
+  EXPECT_EQ(r.numerics.precision->double_updates, static_cast<long>(r.probes.size()));
+  ASSERT_EQ(r.numerics.precision->multiprecision.size(), 1u);
+  EXPECT_EQ(r.numerics.precision->multiprecision[0].second, above);
+  EXPECT_EQ(r.numerics.precision->max_bits, 128);
+  EXPECT_EQ(r.numerics.peak_abs_x6, highest);
 }
 
 TEST(RangeSearch, SameAnswerWithOneOrTwoThreadsAndWithAHint) {
@@ -67,7 +96,7 @@ TEST(RangeSearch, ReportsStableIslandsAboveTheFirstFailure) {
   // Stable below 30 and again in [60, 70): the scan sees the island and says so.
   StabilityProbe probe = [](double p, unsigned) {
     const bool ok = p < 30.0 || (p >= 60.0 && p < 70.0);
-    return RangeProbe{p, ok, ok ? "ok" : "fell"};
+    return RangeProbe{p, ok, ok ? "ok" : "fell", {}};
   };
   const RangeResult r = FindStabilisationLimit(probe, RangeSearchOptions{});
   EXPECT_NEAR(*r.last_stable_deg, 29.99, 1e-9);
@@ -105,7 +134,7 @@ TEST(RangeSearch, TwrProbeRefusesWorkersBeyondItsPool) {
 TEST(RangeSearch, ExceptionsInAProbeReachTheCaller) {
   StabilityProbe bad = [](double p, unsigned) -> RangeProbe {
     if (p > 40) throw InputError("probe", "boom");
-    return {p, true, "ok"};
+    return {p, true, "ok", {}};
   };
   EXPECT_THROW(FindStabilisationLimit(bad, RangeSearchOptions{}), InputError);
 }

@@ -24,8 +24,9 @@ void RangeSearchOptions::Validate() const {
     throw InputError("resolution", "gives more than 1e7 grid points");
 }
 
-RangeResult FindStabilisationLimit(const StabilityProbe& probe, const RangeSearchOptions& o) {
-  o.Validate();
+namespace {
+
+RangeResult Search(const StabilityProbe& probe, const RangeSearchOptions& o) {
   RangeResult result;
   // Grid points are lo + i * resolution, computed from integers so they print exactly.
   const double res = o.resolution_deg;
@@ -136,58 +137,13 @@ RangeResult FindStabilisationLimit(const StabilityProbe& probe, const RangeSearc
   return result;
 }
 
-StabilityProbe MakeTwrProbe(const TwrScenario& scenario, const TwrRunOptions& run,
-                            unsigned workers) {
-  scenario.Validate();
-  auto pool = std::make_shared<std::vector<std::unique_ptr<TwrExperiment>>>(workers);
-  // Building once up front reports a failed design before any sweep starts.
-  CareSummary why;
-  (*pool)[0] = TwrExperiment::Build(scenario, &why);
-  if (!(*pool)[0]) throw InputError("design", "no stabilising controller: " + why.BriefReport());
-  return [pool, scenario, run](double pitch_deg, unsigned worker) {
-    // A search with more workers than the pool would index past it (found by ASan).
-    if (worker >= pool->size())
-      throw InputError("workers", fmt::format("probe built for {} workers, called from worker {}",
-                                              pool->size(), worker));
-    auto& e = (*pool)[worker];
-    if (!e) e = TwrExperiment::Build(scenario, nullptr);
-    TwrRunOptions o = run;
-    o.pitch_deg = pitch_deg;
-    o.sim.record = Record::kSummary;  // the verdict is all a probe needs
-    const TwrRunResult r = e->Run(o);
-    return RangeProbe{pitch_deg, r.stable, r.verdict};
-  };
-}
+}  // namespace
 
-RangeLadderResult FindStabilisationLimitOverSteps(const TwrScenario& scenario,
-                                                  const TwrRunOptions& run,
-                                                  const RangeSearchOptions& options,
-                                                  const StepLadderOptions& ladder) {
-  internal::RequirePositive("dt", ladder.first_dt);
-  internal::RequirePositive("min_dt", ladder.min_dt);
-  RangeLadderResult out;
-  const unsigned workers = WorkerCount(options.parallel);
-  for (double dt = ladder.first_dt; dt >= ladder.min_dt * (1 - 1e-12); dt /= 2) {
-    TwrRunOptions r = run;
-    r.sim.dt = dt;
-    RangeSearchOptions o = options;
-    if (!o.parallel.progress_label.empty())
-      o.parallel.progress_label = fmt::format("{} dt={:g}", options.parallel.progress_label, dt);
-    // Finer steps start from the previous answer; the first step scans the whole interval.
-    if (!out.steps.empty() && out.steps.back().range.last_stable_deg)
-      o.hint_deg = out.steps.back().range.last_stable_deg;
-    out.steps.push_back({dt, FindStabilisationLimit(MakeTwrProbe(scenario, r, workers), o)});
-    const auto n = out.steps.size();
-    if (n >= 2) {
-      const auto& a = out.steps[n - 2].range.last_stable_deg;
-      const auto& b = out.steps[n - 1].range.last_stable_deg;
-      if (a && b && std::abs(*a - *b) < options.resolution_deg * (1 + 1e-9)) {
-        out.converged = true;
-        break;
-      }
-    }
-  }
-  return out;
+RangeResult FindStabilisationLimit(const StabilityProbe& probe, const RangeSearchOptions& o) {
+  o.Validate();
+  RangeResult result = Search(probe, o);
+  for (const RangeProbe& p : result.probes) result.numerics.Add(p.numerics);
+  return result;
 }
 
 }  // namespace nfoc

@@ -29,17 +29,4 @@ void WriteFileAtomically(const std::string& path, const std::string& contents,
   }
 }
 
-std::string TwrTrajectoryCsv(const TwrRunResult& run) {
-  const Trajectory& tr = run.sim.trajectory;
-  std::string out = "t,theta,theta_dot,psi,psi_dot,theta_int,v1,v2\n";
-  out.reserve(out.size() + static_cast<size_t>(tr.size()) * 120);
-  for (Eigen::Index k = 0; k < tr.size(); ++k) {
-    fmt::format_to(std::back_inserter(out),
-                   "{:.6f},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g}\n", tr.t(k),
-                   tr.x(0, k) + run.reference_rad, tr.x(1, k), tr.x(2, k), tr.x(3, k), tr.x(4, k),
-                   tr.v(0, k), tr.v(1, k));
-  }
-  return out;
-}
-
 }  // namespace nfoc

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "nfoc/experiments/parallel.hpp"
-#include "nfoc/experiments/twr_scenario.hpp"
+#include "nfoc/sim/run_numerics.hpp"
 
 namespace nfoc {
 
@@ -34,6 +34,7 @@ struct RangeProbe {
   double pitch_deg = 0.0;
   bool stable = false;
   std::string verdict;
+  RunNumerics numerics;
 };
 
 struct RangeResult {
@@ -43,44 +44,13 @@ struct RangeResult {
   std::vector<double> stable_above_failure;  ///< scan points stable beyond the first failure
   /// The verdict at first_unstable_deg, i.e. why the range ends there.
   std::string failure_verdict;
+  /// Over every probe: updates by precision, the largest |x6| and the highest precision reached.
+  RunNumerics numerics;
 };
 
 /// A probe: is the run from this pitch stable? Called concurrently with distinct workers.
 using StabilityProbe = std::function<RangeProbe(double pitch_deg, unsigned worker)>;
 
 RangeResult FindStabilisationLimit(const StabilityProbe& probe, const RangeSearchOptions& options);
-
-/// The probe for a scenario: one TwrExperiment per worker, built on first use.
-/// @p run carries dt, duration, integrator and criterion; its pitch is set per probe.
-/// @p workers must be at least the search's WorkerCount(options.parallel); a call from a worker
-/// beyond it throws InputError("workers", ...).
-StabilityProbe MakeTwrProbe(const TwrScenario& scenario, const TwrRunOptions& run,
-                            unsigned workers);
-
-/// One rung of the step ladder.
-struct RangeAtStep {
-  double dt = 0.0;
-  RangeResult range;
-};
-
-struct StepLadderOptions {
-  double first_dt = 1e-3;
-  double min_dt = 1.25e-5;  ///< stop halving here even if not converged
-};
-
-struct RangeLadderResult {
-  std::vector<RangeAtStep> steps;  ///< in the order run, dt halving
-  /// The last two answers differ by at most one grid step (the resolution).
-  bool converged = false;
-  /// The answer at the finest step run (the converged one when converged).
-  const RangeAtStep& final_step() const { return steps.back(); }
-};
-
-/// Repeats the search at halved steps until the answer moves by less than the resolution.
-/// @throws InputError for invalid options.
-RangeLadderResult FindStabilisationLimitOverSteps(const TwrScenario& scenario,
-                                                  const TwrRunOptions& run,
-                                                  const RangeSearchOptions& options,
-                                                  const StepLadderOptions& ladder);
 
 }  // namespace nfoc

@@ -1,4 +1,4 @@
-#include "nfoc/analysis/controllability_figures.hpp"
+#include "nfoc/twr/controllability_figures.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,11 +8,11 @@
 #include <fmt/format.h>
 
 #include "nfoc/error.hpp"
-#include "nfoc/experiments/twr_scenario.hpp"
 #include "nfoc/io/csv.hpp"
 #include "nfoc/io/gnuplot.hpp"
 #include "nfoc/model/saturation.hpp"
-#include "nfoc/model/twr_model.hpp"
+#include "nfoc/twr/model.hpp"
+#include "nfoc/twr/scenario.hpp"
 
 namespace nfoc {
 namespace {

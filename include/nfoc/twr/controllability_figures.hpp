@@ -11,10 +11,10 @@
 
 #include <Eigen/Core>
 
-#include "nfoc/analysis/controllability_map.hpp"
-#include "nfoc/control/twr_controllers.hpp"
-#include "nfoc/model/parameters.hpp"
-#include "nfoc/sim/twr_run.hpp"
+#include "nfoc/twr/controllability_map.hpp"
+#include "nfoc/twr/controllers.hpp"
+#include "nfoc/twr/parameters.hpp"
+#include "nfoc/twr/run.hpp"
 
 namespace nfoc {
 

@@ -8,11 +8,11 @@
 #include <string_view>
 #include <vector>
 
-#include "nfoc/analysis/controllability_map.hpp"  // GridAxis, ParseGridAxis
 #include "nfoc/experiments/parallel.hpp"
-#include "nfoc/experiments/twr_scenario.hpp"
 #include "nfoc/sim/simulate.hpp"
-#include "nfoc/sim/twr_run.hpp"
+#include "nfoc/twr/controllability_map.hpp"  // GridAxis, ParseGridAxis
+#include "nfoc/twr/run.hpp"
+#include "nfoc/twr/scenario.hpp"
 
 namespace nfoc {
 
@@ -36,6 +36,7 @@ struct BasinCell {
   /// pitch entered the band for good. Only for stable runs.
   std::optional<double> settle_time_s;
   long fallbacks = 0;  ///< NFOC updates where the warm path fell back to the reference solve
+  RunNumerics numerics;
 };
 
 struct BasinMap {
@@ -47,6 +48,8 @@ struct BasinMap {
   double PitchDeg(std::size_t cell) const;
   double PitchRateDegS(std::size_t cell) const;
   std::size_t StableCount() const;
+  /// Over the cells run (all, or a share's): precision counts, largest |x6|, highest precision.
+  RunNumerics Numerics() const;
 };
 
 /// The cell indices a share of the grid owns: every `shares`-th cell from `share` (striding

@@ -1,4 +1,4 @@
-#include "nfoc/experiments/paper_reproduction.hpp"
+#include "nfoc/twr/paper_reproduction.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -8,15 +8,17 @@
 #include <optional>
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 
 #include "nfoc/control/nfoc_controller.hpp"
 #include "nfoc/error.hpp"
-#include "nfoc/experiments/monte_carlo.hpp"
-#include "nfoc/experiments/range_search.hpp"
-#include "nfoc/experiments/twr_scenario.hpp"
 #include "nfoc/io/csv.hpp"
 #include "nfoc/io/gnuplot.hpp"
+#include "nfoc/twr/bound_comparison.hpp"
+#include "nfoc/twr/monte_carlo.hpp"
+#include "nfoc/twr/range.hpp"
+#include "nfoc/twr/report.hpp"
+#include "nfoc/twr/scenario.hpp"
+#include "real_ev3.hpp"
 
 namespace nfoc {
 namespace {
@@ -46,6 +48,35 @@ TwrRunResult RunOne(const TwrScenario& s, double pitch_deg, double dt, double re
   return e->Run(o);
 }
 
+// Forwards to the experiment's NFOC controller and keeps, per update, the working precision that
+// certified its Riccati solution (53 for double, 0 where none was found).
+class PrecisionTrace final : public ControllerWrapper {
+ public:
+  explicit PrecisionTrace(Controller& inner) : ControllerWrapper(inner) {}
+  bool Compute(const ConstVecRef& x, VecRef u) override {
+    const bool ok = inner_.Compute(x, u);
+    bits.push_back(ok ? inner_.last_summary().precision_bits : 0);
+    return ok;
+  }
+  void Reset() override {
+    inner_.Reset();
+    bits.clear();
+  }
+  std::vector<int> bits;
+};
+
+// t, log10|x6| and the working precision of each update of a saturated NFOC run.
+std::string WindupCsv(const TwrRunResult& r, const std::vector<int>& bits) {
+  const Trajectory& tr = r.sim.trajectory;
+  std::string out = "# t_s,log10_abs_x6,bits\n";
+  const Eigen::Index n = std::min<Eigen::Index>(tr.size(), static_cast<Eigen::Index>(bits.size()));
+  for (Eigen::Index k = 0; k < n; ++k)
+    out += fmt::format("{:.5f},{:.4f},{}\n", tr.t(k),
+                       std::log10(std::max(std::abs(tr.x(5, k)), 1e-300)),
+                       bits[static_cast<std::size_t>(k)]);
+  return out;
+}
+
 // One row per sample, angles in degrees as in the paper's figures; '#' header for gnuplot.
 std::string DegreesCsv(const TwrRunResult& r) {
   const Trajectory& tr = r.sim.trajectory;
@@ -68,10 +99,15 @@ struct Series {
 // of the paper's stable ones.
 std::string Legend(const Series& s) {
   if (s.run.stable) return s.label + " (stable)";
-  if (s.run.sim.status != RunStatus::kCompleted)
-    return fmt::format(
-        "{} (stopped at {:.3g} s: {})", s.label, s.run.sim.stop_time,
-        s.run.sim.status == RunStatus::kControlFailed ? "no Riccati solution" : "diverged");
+  if (s.run.sim.status != RunStatus::kCompleted) {
+    const bool x6 = s.run.sim.reason.rfind("|x6|", 0) == 0;
+    const bool cap = s.run.sim.reason.find("precision_exhausted") != std::string::npos;
+    return fmt::format("{} (stopped at {:.3g} s: {})", s.label, s.run.sim.stop_time,
+                       x6                                              ? "x6 past double's range"
+                       : cap                                           ? "precision cap reached"
+                       : s.run.sim.status == RunStatus::kControlFailed ? "no Riccati solution"
+                                                                       : "diverged");
+  }
   return s.label + " (not settled at the end)";
 }
 
@@ -148,7 +184,21 @@ struct RangeClaim {
   TwrScenario scenario;
   double first_dt;
   std::string note;  // what we know about why it may differ
+  // One rung only: the runs through the windup cost seconds to minutes each in multiprecision,
+  // so the step ladder is left to a documented command (README).
+  bool one_step = false;
 };
+
+// The figures that show a range claim's edge (the paper's runs at and past it), by claim id.
+std::vector<std::string> RangeFigures(const std::string& id) {
+  if (id == "range-nfoc") return {"fig06", "fig08"};
+  if (id == "range-loc") return {"fig12", "fig13"};
+  if (id == "range-nfoc-48") return {"fig19"};
+  if (id == "range-loc-48") return {"fig20"};
+  if (id == "range-loc-48-uncertain") return {"fig21"};
+  if (id == "range-nfoc-48-uncertain") return {"fig22"};
+  return {};
+}
 
 Claim MeasureRange(const RangeClaim& rc, const ReproduceOptions& o) {
   RangeSearchOptions search;
@@ -158,7 +208,7 @@ Claim MeasureRange(const RangeClaim& rc, const ReproduceOptions& o) {
   // No per-search progress line: searches run side by side under one progress line.
   StepLadderOptions ladder;
   ladder.first_dt = rc.first_dt;
-  ladder.min_dt = o.quick ? rc.first_dt / 2 : rc.first_dt / 16;
+  ladder.min_dt = rc.one_step ? rc.first_dt : o.quick ? rc.first_dt / 2 : rc.first_dt / 16;
   TwrRunOptions run;
   const RangeLadderResult r = FindStabilisationLimitOverSteps(rc.scenario, run, search, ladder);
   const RangeAtStep& fin = r.final_step();
@@ -177,12 +227,19 @@ Claim MeasureRange(const RangeClaim& rc, const ReproduceOptions& o) {
                            r.steps.size() == 1 ? "one step"
                            : r.converged       ? "converged in dt"
                                                : "NOT converged in dt at the finest step run");
+  c.figures = RangeFigures(rc.id);
   if (!fin.range.last_stable_deg) {
     c.verdict = "not reproduced: unstable from the smallest angle searched";
+    c.outcome = ClaimOutcome::kNotReproducible;
+    c.reason = "unstable from the smallest angle searched";
   } else {
     const double diff = *fin.range.last_stable_deg - rc.paper_deg;
-    c.verdict = std::abs(diff) <= 0.1 + 1e-9 ? "matches (within 0.1 deg)"
-                                             : fmt::format("differs by {:+.2f} deg", diff);
+    const bool match = std::abs(diff) <= 0.1 + 1e-9;
+    c.verdict = match ? "matches (within 0.1 deg)" : fmt::format("differs by {:+.2f} deg", diff);
+    c.outcome = match ? ClaimOutcome::kMatches : ClaimOutcome::kDiffers;
+    if (!match)
+      c.reason = fmt::format("{} against the paper's {:.1f} deg ({:+.2f} deg); first failure at {}",
+                             c.ours, rc.paper_deg, diff, Deg(fin.range.first_unstable_deg));
   }
   if (!fin.range.failure_verdict.empty())
     c.verdict += fmt::format(". First failure at {}: {}", Deg(fin.range.first_unstable_deg),
@@ -246,6 +303,7 @@ Claim MeasureMonteCarlo(ControllerKind kind, double paper_deg, const ReproduceOp
   c.verdict =
       "ours: a population statistic, not the paper's measurement (no voltage limit here, 48 V "
       "there; many robots instead of one), set beside it";
+  c.outcome = ClaimOutcome::kOursOnly;
   if (r.first_failing_deg) {
     std::size_t n = 0;
     for (const auto& l : r.levels)
@@ -276,80 +334,102 @@ Claim Peak(const std::string& id, const std::string& section, const std::string&
   c.verdict = std::abs(rel) <= 0.15
                   ? fmt::format("matches the paper's approximate value ({:+.0f} %)", 100 * rel)
                   : fmt::format("differs by {:+.0f} %", 100 * rel);
+  c.outcome = std::abs(rel) <= 0.15 ? ClaimOutcome::kMatches : ClaimOutcome::kDiffers;
+  if (c.outcome == ClaimOutcome::kDiffers)
+    c.reason = fmt::format(
+        "{} against the paper's {} ({:+.0f} %, beyond the 15 % taken as its "
+        "approximation)",
+        c.ours, c.paper, 100 * rel);
   return c;
 }
 
-std::string Escape(const std::string& s) {
-  std::string o;
-  for (char ch : s) {
-    if (ch == '<')
-      o += "&lt;";
-    else if (ch == '>')
-      o += "&gt;";
-    else if (ch == '&')
-      o += "&amp;";
-    else
-      o += ch;
+// Issue 20: every controller against the largest pitch any voltage history recovers. The
+// bound's NLPs cost seconds; the controllers' range searches are what --quick makes coarse.
+void MeasureAgainstBound(ReproduceReport& rep, const ReproduceOptions& o) {
+  BoundComparisonOptions b;
+  b.threads = o.threads;
+  // --quick: the paper's two limits (EV3 and Maxon) and none; the full report all six.
+  if (o.quick) b.limits_V = {kEv3MotorVolts, kMaxonEc60Volts, std::nullopt};
+  b.bound_resolution_deg = o.quick ? 0.1 : 0.01;
+  b.range_resolution_deg = o.quick ? 1.0 : 0.1;
+  b.range_scan_step_deg = o.quick ? 5.0 : 2.5;
+  b.saturated_nfoc_dt = o.quick ? 1e-3 : 2.5e-4;
+  b.nfoc_max_bits = o.quick ? 256 : 1024;
+  const auto t0 = std::chrono::steady_clock::now();
+  const BoundComparison c = CompareWithBound(b);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const std::string problem = WriteBoundComparison(c, o.out_dir);
+  if (problem.empty()) {
+    rep.figures.push_back("bound_comparison.png");
+    rep.figures.push_back("bound_comparison.svg");
+  } else {
+    rep.warnings.push_back("bound_comparison: " + problem);
   }
-  return o;
-}
-
-void WriteReport(const ReproduceOptions& o, const ReproduceReport& rep) {
-  // Figures in the paper's order (fig02 ... fig22, then table41), whatever order drew them.
-  std::vector<std::string> figures = rep.figures;
-  std::sort(figures.begin(), figures.end());
-  std::string md = "# nfoc: the paper's claims, re-measured\n\n";
-  md += fmt::format(
-      "Generated by `nfoc reproduce{}` in {:.0f} s. Every value in the *ours* column "
-      "was measured by this run; the settings column says how.\n\n",
-      o.quick ? " --quick" : "", rep.seconds);
-  md +=
-      "Stability criterion (one for every controller): the run reaches 10 s with finite states, "
-      "|psi| never above 135 deg, and at 10 s |psi| < 1 deg and |psi_dot| < 5 deg/s.\n\n";
-  md += "| claim | paper | ours | verdict | settings |\n|---|---|---|---|---|\n";
-  for (const auto& c : rep.claims)
-    md += fmt::format("| {} ({}) | {} | {} | {} | {} |\n", c.claim, c.section, c.paper, c.ours,
-                      c.verdict, c.settings);
-  md += "\n## Figures\n\n";
-  for (const auto& f : figures)
-    if (f.size() > 4 && f.substr(f.size() - 4) == ".png") md += fmt::format("![{}]({})\n\n", f, f);
-  if (!rep.warnings.empty()) {
-    md += "## Figures not drawn\n\n";
-    for (const auto& w : rep.warnings) md += "- " + w + "\n";
+  ReportTable t;
+  t.id = "bound";
+  t.title = "Every controller against the recovery bound";
+  t.note = fmt::format(
+      "bound: the largest initial pitch (other states zero) from which some voltage history "
+      "|v1| = |v2| <= lambda reaches the box |x2| <= {:g} deg/s, |x3| <= {:g} deg, |x4| <= {:g} "
+      "deg/s within {:g} s (IPOPT on an RK4 transcription, {} intervals; bisection to {:g} deg); "
+      "`nfoc bound --saturation V`. Ranges: `nfoc range` at dt {:g} s (saturated NFOC {:g} s, "
+      "multiprecision capped at {} bits), resolution {:g} deg, scan every {:g} deg to {:g} deg; "
+      "share = range / bound. This section took {:.0f} s.{}",
+      c.bound_options.box.wheel_rate_deg_s, c.bound_options.box.pitch_deg,
+      c.bound_options.box.pitch_rate_deg_s, c.bound_options.horizon_s, c.bound_options.intervals,
+      b.bound_resolution_deg, b.dt, b.saturated_nfoc_dt, b.nfoc_max_bits, b.range_resolution_deg,
+      b.range_scan_step_deg, b.range_hi_deg, seconds,
+      o.quick
+          ? " --quick: 8.3 V, 48 V and unlimited only, coarse resolutions and the saturated "
+            "NFOC at dt 1e-3 s (the full report: 6.5, 8.3, 12, 24, 48 V and unlimited, 0.01 deg "
+            "bound, 0.1 deg ranges, dt 2.5e-4 s)"
+          : "");
+  t.header = {"lambda",           "bound",          "fastest recovery", "NFOC, Q_c printed",
+              "NFOC, Q_c energy", "LOC, augmented", "LOC, clipped"};
+  t.figures = {"bound_comparison"};
+  for (const BoundComparisonRow& r : c.rows) {
+    std::vector<std::string> row = {
+        r.lambda_V ? fmt::format("{:g} V", *r.lambda_V) : "unlimited",
+        r.bound_deg
+            ? fmt::format("{}{:.2f} deg", r.bound_is_lower_estimate ? ">= " : "", *r.bound_deg)
+            : "none: " + r.bound_status,
+        r.minimum_time_s ? fmt::format("{:.3f} s", *r.minimum_time_s) : "-",
+        "-",
+        "-",
+        "-",
+        "-"};
+    for (const BoundComparisonEntry& e : r.entries) {
+      std::size_t col = 3;
+      if (e.controller == "NFOC, Q_c energy") col = 4;
+      if (e.controller == "LOC, augmented" || e.controller == "LOC") col = 5;
+      if (e.controller == "LOC, clipped") col = 6;
+      std::string cell = Deg(e.range.last_stable_deg);
+      // Against a bound that is only a lower estimate the share is an upper one.
+      if (e.share)
+        cell +=
+            fmt::format(" ({}{:.0f} %)", r.bound_is_lower_estimate ? "<= " : "", 100.0 * *e.share);
+      row[col] = cell;
+    }
+    if (!r.lambda_V) row[4] = row[6] = "(no limit: one reading)";
+    t.rows.push_back(std::move(row));
   }
-  WriteFileAtomically((fs::path(o.out_dir) / "README.md").string(), md, "--out");
-
-  std::string html =
-      "<!doctype html><html><head><meta charset='utf-8'><title>nfoc: the paper re-measured</title>"
-      "<style>body{font-family:sans-serif;max-width:1200px;margin:auto}table{border-collapse:"
-      "collapse}td,th{border:1px solid #999;padding:4px;vertical-align:top;font-size:90%}"
-      "img{max-width:100%}</style></head><body><h1>nfoc: the paper's claims, re-measured</h1>";
-  html += fmt::format("<p>Generated by <code>nfoc reproduce{}</code> in {:.0f} s.</p>",
-                      o.quick ? " --quick" : "", rep.seconds);
-  html +=
-      "<table><tr><th>claim</th><th>paper</th><th>ours</th><th>verdict</th><th>settings</th></tr>";
-  for (const auto& c : rep.claims)
-    html += fmt::format("<tr><td>{} ({})</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-                        Escape(c.claim), Escape(c.section), Escape(c.paper), Escape(c.ours),
-                        Escape(c.verdict), Escape(c.settings));
-  html += "</table><h2>Figures</h2>";
-  for (const auto& f : figures)
-    if (f.size() > 4 && f.substr(f.size() - 4) == ".svg")
-      html += fmt::format("<p><img src='{}' alt='{}'></p>", f, f);
-  for (const auto& w : rep.warnings) html += "<p>Not drawn: " + Escape(w) + "</p>";
-  html += "</body></html>\n";
-  WriteFileAtomically((fs::path(o.out_dir) / "index.html").string(), html, "--out");
-
-  nlohmann::json j = nlohmann::json::array();
-  for (const auto& c : rep.claims)
-    j.push_back({{"id", c.id},
-                 {"section", c.section},
-                 {"claim", c.claim},
-                 {"paper", c.paper},
-                 {"ours", c.ours},
-                 {"settings", c.settings},
-                 {"verdict", c.verdict}});
-  WriteFileAtomically((fs::path(o.out_dir) / "claims.json").string(), j.dump(2) + "\n", "--out");
+  rep.tables.push_back(std::move(t));
+  Claim claim;
+  claim.id = "bound-sound";
+  claim.section = "issue 20";
+  claim.claim = "No controller's range exceeds the recovery bound at the same voltage limit";
+  claim.paper = "-";
+  claim.ours =
+      c.beats_bound.empty() ? "none exceeds it" : fmt::format("{} exceed it", c.beats_bound.size());
+  claim.settings = "the table 'Every controller against the recovery bound'";
+  claim.verdict = c.beats_bound.empty()
+                      ? "every range is at most the bound plus both bisections' resolutions"
+                      : "exceeded (a local NLP optimum or a controller beyond the limit): " +
+                            fmt::format("{}", fmt::join(c.beats_bound, "; "));
+  claim.outcome = ClaimOutcome::kOursOnly;
+  claim.figures = {"bound_comparison"};
+  rep.claims.push_back(std::move(claim));
 }
 
 }  // namespace
@@ -381,6 +461,8 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
     bool ok = true;
     for (int i = 0; i < 5; ++i) ok = ok && std::abs(K(i) - printed[i]) <= 5e-4;
     c.verdict = ok ? "matches to every printed digit" : "differs";
+    c.outcome = ok ? ClaimOutcome::kMatches : ClaimOutcome::kDiffers;
+    if (!ok) c.reason = "an entry differs from the printed one by more than 5e-4";
     rep.claims.push_back(c);
     const double table[6][2] = {{-59.848, -7.168}, {-59.852, -7.169}, {-59.867, -7.171},
                                 {-59.891, -7.175}, {-59.925, -7.180}, {-59.968, -7.187}};
@@ -427,6 +509,9 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
          "NFOC gains K_n(x) for x3 = 0..5 deg (K3, K4 shown; K1, K2, K5 = -1.391, -1.449, -0.5)",
          paper, ours, "CARE on A(x), B(x) of Eq. (3) frozen at x = (0, 0, x3, 0, 0)",
          all ? "matches to every printed digit" : "differs"});
+    rep.claims.back().outcome = all ? ClaimOutcome::kMatches : ClaimOutcome::kDiffers;
+    if (!all) rep.claims.back().reason = "an entry differs from the printed one by more than 5e-4";
+    rep.claims.back().figures = {"table41"};
   }
 
   // Time series and peaks (Section 4.2).
@@ -438,16 +523,23 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
     rep.claims.push_back(Peak("peak-rate-60", "Sec. 4.2", "NFOC from 60 deg: peak |pitch rate|",
                               1500, r60.metrics.peak_pitch_rate_deg_s, "deg/s",
                               "dt = 1e-3 s, RK4"));
+    rep.claims[rep.claims.size() - 2].figures = {"fig04"};  // Figure 4 has the 60 deg run
+    rep.claims.back().figures = {"fig04"};
     const TwrRunResult r87 = RunOne(nfoc, 87.2, fine);
     rep.claims.push_back(Peak("peak-v-87", "Sec. 4.2", "NFOC from 87.2 deg: peak voltage", 750,
                               r87.metrics.peak_voltage_V, "V",
                               fmt::format("dt = {:g} s, RK4; {}", fine, r87.verdict)));
+    rep.claims.back().figures = {"fig06"};
     Claim rate =
         Peak("peak-rate-87", "Sec. 4.2", "NFOC from 87.2 deg: peak |pitch rate| (> 9000)", 9000,
              r87.metrics.peak_pitch_rate_deg_s, "deg/s", fmt::format("dt = {:g} s, RK4", fine));
     rate.paper = "> 9000 deg/s";
     rate.verdict =
         r87.metrics.peak_pitch_rate_deg_s > 9000 ? "matches (above 9000)" : "differs: below 9000";
+    rate.outcome =
+        r87.metrics.peak_pitch_rate_deg_s > 9000 ? ClaimOutcome::kMatches : ClaimOutcome::kDiffers;
+    rate.reason = rate.outcome == ClaimOutcome::kMatches ? "" : rate.ours + ", below 9000 deg/s";
+    rate.figures = {"fig06"};
     rep.claims.push_back(rate);
     fig.TimeSeries("fig06", "Figure 6: NFOC from x3 = 87.2 deg", {{"NFOC", r87}});
     const TwrRunResult r873 = RunOne(nfoc, 87.3, fine);
@@ -471,10 +563,14 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
                     : "not settled",
                 "dt = 1e-3 s; settling = last time |x1 - r| exceeds 2 % of its peak",
                 ""};
-    track.verdict =
-        tn.metrics.theta_settling_time_s && std::abs(*tn.metrics.theta_settling_time_s - 8) <= 1.5
-            ? "matches the approximate value"
-            : "differs (the paper does not define its settling band)";
+    const bool settled_near_8 =
+        tn.metrics.theta_settling_time_s && std::abs(*tn.metrics.theta_settling_time_s - 8) <= 1.5;
+    track.verdict = settled_near_8 ? "matches the approximate value"
+                                   : "differs (the paper does not define its settling band)";
+    track.outcome = settled_near_8 ? ClaimOutcome::kMatches : ClaimOutcome::kDiffers;
+    if (!settled_near_8)
+      track.reason = track.ours + " against the paper's ~8 s; it does not define its settling band";
+    track.figures = {"fig03"};
     rep.claims.push_back(track);
     fig.TimeSeries("fig11", "Figure 11: LOC and NFOC from 5 deg",
                    {{"NFOC", RunOne(nfoc, 5, 1e-3)}, {"LOC", RunOne(loc, 5, 1e-3)}});
@@ -496,30 +592,195 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
                                 QcReading::kPrinted, true);
   const auto loc48u = Scenario(ControllerKind::kLoc, kMaxonEc60Volts, SaturationModel::kAugmented,
                                QcReading::kPrinted, true);
+  // Where double cannot certify an update NFOC raises the MPFR precision; the cost of an update
+  // grows with it, so --quick caps it lower (and its runs stop earlier, saying so).
+  const int figure_cap = o.quick ? 512 : PrecisionOptions{}.max_bits;
+  auto capped = [](TwrScenario s, int bits) {
+    s.precision.max_bits = bits;
+    return s;
+  };
+  const auto nfoc48f = capped(nfoc48, figure_cap), nfoc48uf = capped(nfoc48u, figure_cap);
+  // Figure 19's run, and the 60 deg one, traced: log10|x6| and the precision of each update.
+  std::vector<Series> windup_runs;
+  std::vector<std::vector<int>> windup_bits;
+  for (double pitch : {88.0, 60.0}) {
+    CareSummary why;
+    auto e = TwrExperiment::Build(nfoc48f, &why);
+    if (!e) throw InputError("design", why.BriefReport());
+    PrecisionTrace trace(e->controller());
+    TwrRunOptions ro;
+    ro.pitch_deg = pitch;
+    ro.sim.dt = sat_dt;
+    windup_runs.push_back(
+        {fmt::format("NFOC 48 V from {:g} deg", pitch), RunTwr(e->plant(), trace, ro)});
+    windup_bits.push_back(trace.bits);
+  }
   fig.TimeSeries("fig19", "Figure 19: NFOC at 48 V from 88.0 deg (Q_c printed)",
-                 {{"NFOC 48 V", RunOne(nfoc48, 88.0, sat_dt)}});
+                 {{"NFOC 48 V", windup_runs[0].run}});
+  {
+    std::string body = "set datafile separator ','\nset grid\nset key top right\n";
+    body +=
+        "set multiplot layout 2,1 title 'Beside Figure 19: the windup of x6 and the precision "
+        "that followed it (48 V, Q_c printed, dt = 1e-4 s)'\nset xrange [0:0.6]\n";
+    for (std::size_t i = 0; i < windup_runs.size(); ++i)
+      fig.Data(fmt::format("fig19x6_{}.csv", i), WindupCsv(windup_runs[i].run, windup_bits[i]));
+    for (int col : {2, 3}) {
+      body += fmt::format("set xlabel 't [s]'\nset ylabel '{}'\nplot ",
+                          col == 2 ? "log10 |x_6|" : "working precision [bits] (53 = double)");
+      for (std::size_t i = 0; i < windup_runs.size(); ++i)
+        body +=
+            fmt::format("{}'fig19x6_{}.csv' using 1:{} with {} lw 1.5 title {}", i ? ", " : "", i,
+                        col, col == 2 ? "lines" : "steps", GnuplotQuote(Legend(windup_runs[i])));
+      body += "\n";
+    }
+    body += "unset multiplot\n";
+    fig.Render(body, "fig19x6", 1000, 700);
+  }
+  // How much the windup's path owes to the step and to the precision, from 60 deg (where it
+  // recovers): the control is held over each RK4 step, an O(dt) error that the windup's rates
+  // (log|x6| changes at some 2000 /s) make visible; the adaptive integrator evaluates the control
+  // law continuously, the paper's continuous-time loop.
+  {
+    const double duration = 1.5;
+    const std::vector<double> steps =
+        o.quick ? std::vector<double>{2.5e-4, 1e-4, 5e-5}
+                : std::vector<double>{2.5e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5};
+    auto run = [&](const TwrScenario& s, double dt, Integrator integrator) {
+      CareSummary why;
+      auto e = TwrExperiment::Build(s, &why);
+      if (!e) throw InputError("design", why.BriefReport());
+      TwrRunOptions ro;
+      ro.pitch_deg = 60.0;
+      ro.sim.dt = dt;
+      ro.sim.duration = duration;
+      ro.sim.integrator = integrator;
+      return e->Run(ro);
+    };
+    // The default precision cap: from 60 deg the windup needs some 640 bits at most.
+    std::vector<Series> ladder;
+    std::vector<std::string> names;
+    for (double dt : steps) {
+      ladder.push_back({fmt::format("RK4, dt = {:g} s", dt), {}});
+      names.push_back(fmt::format("dt {:g}", dt));
+    }
+    if (!o.quick) {
+      ladder.push_back({"adaptive (control evaluated continuously)", {}});
+      names.push_back("adaptive");
+    }
+    // The same run at a fixed precision far above what auto chooses: rounding's share.
+    TwrScenario fixed = nfoc48;
+    fixed.precision.mode = PrecisionMode::kFixed;
+    fixed.precision.bits = o.quick ? 512 : 1024;
+    const double rounding_dt = o.quick ? 2.5e-4 : 1e-4;
+    TwrRunResult at_fixed;
+    // Independent runs, each on its own experiment: side by side, the same results.
+    ParallelOptions side;
+    side.threads = o.threads;
+    ParallelFor(
+        ladder.size() + 1,
+        [&](std::size_t i, unsigned) {
+          if (i == ladder.size())
+            at_fixed = run(fixed, rounding_dt, Integrator::kRk4);
+          else if (i < steps.size())
+            ladder[i].run = run(nfoc48, steps[i], Integrator::kRk4);
+          else
+            ladder[i].run = run(nfoc48, 1e-4, Integrator::kAdaptive);
+        },
+        side);
+    // Largest |psi_a - psi_b| over the samples both runs have (a's grid is a multiple of b's).
+    auto max_pitch_difference = [](const TwrRunResult& a, const TwrRunResult& b) {
+      const Trajectory &ta = a.sim.trajectory, &tb = b.sim.trajectory;
+      double worst = 0.0;
+      if (ta.size() < 2 || tb.size() < 2) return std::numeric_limits<double>::quiet_NaN();
+      const double ratio = (ta.t(1) - ta.t(0)) / (tb.t(1) - tb.t(0));
+      for (Eigen::Index i = 0; i < ta.size(); ++i) {
+        const auto j = static_cast<Eigen::Index>(std::lround(static_cast<double>(i) * ratio));
+        if (j >= tb.size()) break;
+        worst = std::max(worst, std::abs(ta.x(2, i) - tb.x(2, j)));
+      }
+      return worst * kRadToDeg;
+    };
+    std::string diffs;
+    std::vector<double> rk4_diffs;  // between successive RK4 rungs
+    bool all_stable = true;
+    for (std::size_t i = 0; i < ladder.size(); ++i) {
+      all_stable = all_stable && ladder[i].run.stable;
+      if (i == 0) continue;
+      const double d = max_pitch_difference(ladder[i - 1].run, ladder[i].run);
+      if (i < steps.size()) rk4_diffs.push_back(d);
+      diffs += fmt::format("{}{} vs {}: {:.3g} deg", i > 1 ? ", " : "", names[i - 1], names[i], d);
+    }
+    // Under an error C h, successive differences shrink by (h0 - h1) / (h1 - h2): 3 from
+    // 2.5e-4, 1e-4, 5e-5, then 2 per halving. Within a factor 2 of that counts as first order.
+    std::vector<std::string> ratios;
+    bool first_order = rk4_diffs.size() >= 2;
+    for (std::size_t i = 1; i < rk4_diffs.size(); ++i) {
+      const double q = rk4_diffs[i - 1] / rk4_diffs[i];
+      const double expected = (steps[i - 1] - steps[i]) / (steps[i] - steps[i + 1]);
+      ratios.push_back(fmt::format("{:.2f} (first order: {:.2f})", q, expected));
+      first_order = first_order && q > 0.5 * expected && q < 2.0 * expected;
+    }
+    const auto same_dt = std::find_if(ladder.begin(), ladder.end(), [&](const Series& x) {
+      return x.run.sim.trajectory.size() > 1 &&
+             std::abs(x.run.sim.trajectory.t(1) - rounding_dt) < 1e-12;
+    });
+    const double rounding = same_dt == ladder.end() ? std::numeric_limits<double>::quiet_NaN()
+                                                    : max_pitch_difference(same_dt->run, at_fixed);
+    std::vector<Series> shown = ladder;
+    fig.TimeSeries("fig19dt", "Beside Figure 19: NFOC at 48 V from 60 deg at several steps", shown);
+    Claim c;
+    c.id = "windup-step";
+    c.section = "beside Sec. 4.3";
+    c.claim =
+        "The windup's path is the algorithm's, not the step's or the rounding's (the paper gives "
+        "no step)";
+    c.paper = "not stated";
+    c.ours = fmt::format(
+        "from 60 deg, the largest pitch difference over {:g} s: {}; auto precision against a "
+        "fixed {} bits at dt {:g}: {:.3g} deg; every run {}",
+        duration, diffs, fixed.precision.bits, rounding_dt, rounding,
+        all_stable ? "stable" : "NOT all stable (see the figure)");
+    c.settings = fmt::format("{}; RK4 steps {}{}", nfoc48.Describe(), fmt::join(steps, ", "),
+                             o.quick ? "" : ", and the adaptive integrator (outputs every 1e-4 s)");
+    const bool rounding_negligible = rounding < 1e-6;
+    c.verdict = fmt::format(
+        "ours: the rounding's share is {} ({:.3g} deg). Holding the control over a step is a "
+        "first-order error; the differences between successive steps shrink by {} per rung{}. "
+        "The ranges count outcomes (stable or not), and their step ladders settle those",
+        rounding_negligible ? "negligible" : "NOT negligible", rounding, fmt::join(ratios, ", "),
+        first_order ? ", close to a first-order error's" : ", NOT as a first-order error would");
+    c.reason = first_order ? "the path through the windup converges in dt only at first order"
+                           : "the path through the windup does not converge in dt as expected";
+    c.outcome = ClaimOutcome::kOursOnly;
+    c.figures = {"fig19dt", "fig19x6"};
+    rep.claims.push_back(std::move(c));
+  }
   fig.TimeSeries("fig20", "Figure 20: LOC and NFOC at 48 V from 56.3 deg",
-                 {{"NFOC 48 V", RunOne(nfoc48, 56.3, sat_dt)},
+                 {{"NFOC 48 V", RunOne(nfoc48f, 56.3, sat_dt)},
                   {"LOC 48 V (augmented)", RunOne(loc48, 56.3, sat_dt)}});
-  fig.TimeSeries(
-      "fig21", "Figure 21: uncertain robot at 48 V from 36.4 deg",
-      {{"NFOC", RunOne(nfoc48u, 36.4, sat_dt)}, {"LOC (augmented)", RunOne(loc48u, 36.4, sat_dt)}});
+  fig.TimeSeries("fig21", "Figure 21: uncertain robot at 48 V from 36.4 deg",
+                 {{"NFOC", RunOne(nfoc48uf, 36.4, sat_dt)},
+                  {"LOC (augmented)", RunOne(loc48u, 36.4, sat_dt)}});
   fig.TimeSeries("fig22", "Figure 22: uncertain robot, NFOC at 48 V from 77.6 deg",
-                 {{"NFOC", RunOne(nfoc48u, 77.6, sat_dt)}});
+                 {{"NFOC", RunOne(nfoc48uf, 77.6, sat_dt)}});
 
-  const std::string windup =
-      "Under Q_c as printed the augmented state x6 winds up past 1e6 within milliseconds once "
-      "the demand exceeds 48 V; the Riccati equation there has eigenvalues within 1e-11 ||H|| of "
-      "the imaginary axis and no double-precision solver returns a verified stabilising solution "
-      "(ours stops the run and says so; see the failure above). The range ends where that "
-      "happens first, which depends on how far the warm path still certifies a solution, so it "
-      "moves by a few hundredths to tenths of a degree between solver versions";
+  // The range searches through the windup: one step, the coarsest RK4 allows here, and a lower
+  // precision cap than the figures', so that a search of some 40 runs fits the report's budget.
+  const int range_cap = o.quick ? 256 : 1024;
+  const std::string windup = fmt::format(
+      "Under Q_c as printed x6 winds up far past the voltage limit (beyond 1e60 from 60 deg, past "
+      "1e300 from 88 deg, see the figure beside Figure 19); where double cannot certify an update "
+      "the run goes on in MPFR at the precision its certificate needs. This search caps that at "
+      "{} bits and runs at dt = 2.5e-4 s only, so a failure may be that cap or x6 leaving "
+      "double's range rather than the robot; `nfoc range --controller nfoc --saturation 48 "
+      "--dt 1e-4` (README) runs it without them",
+      range_cap);
   const std::vector<RangeClaim> ranges = {
       {"range-nfoc", "Sec. 4.2", "NFOC stabilisation range", 87.2, nfoc, 1e-3,
        "The paper states neither its step nor its criterion; the range grows as the step shrinks"},
       {"range-loc", "Sec. 4.2", "LOC stabilisation range", 65.7, loc, 1e-3, ""},
-      {"range-nfoc-48", "Sec. 4.3", "NFOC range at 48 V (Q_c printed)", 88.0, nfoc48, 2.5e-4,
-       windup},
+      {"range-nfoc-48", "Sec. 4.3", "NFOC range at 48 V (Q_c printed)", 88.0,
+       capped(nfoc48, range_cap), 2.5e-4, windup, true},
       {"range-nfoc-48-energy", "Sec. 4.3", "NFOC range at 48 V (Q_c energy reading)", 88.0, nfoc48e,
        2.5e-4,
        "The energy reading q66 = 2 R11 phi^2/x6^2 is ours (reading-notes item 7), offered beside "
@@ -531,8 +792,8 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
       {"range-loc-48-uncertain", "Sec. 4.3, Fig. 21", "LOC range at 48 V, uncertain robot", 36.4,
        loc48u, 2.5e-4, ""},
       {"range-nfoc-48-uncertain", "Sec. 4.3, Fig. 22",
-       "NFOC range at 48 V, uncertain robot (text 77.6, caption 76.6)", 77.6, nfoc48u, 2.5e-4,
-       windup},
+       "NFOC range at 48 V, uncertain robot (text 77.6, caption 76.6)", 77.6,
+       capped(nfoc48u, range_cap), 2.5e-4, windup, true},
   };
   // Bisection keeps only one probe busy most of the time (an unstable probe ends early), so
   // the searches themselves run side by side, one worker each; each search's answer does not
@@ -550,6 +811,13 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
   // Right after the uncertain-robot ranges: each run in parallel inside, so one after the other.
   rep.claims.push_back(MeasureMonteCarlo(ControllerKind::kLoc, 36.4, o));
   rep.claims.push_back(MeasureMonteCarlo(ControllerKind::kNfoc, 77.6, o));
+  MeasureAgainstBound(rep, o);
+  {
+    internal::RealEv3Section ev3 = internal::MeasureRealEv3(o);
+    rep.claims.insert(rep.claims.end(), ev3.claims.begin(), ev3.claims.end());
+    for (const auto& d : ev3.data) fig.Data(d.name, d.contents);
+    for (const auto& f : ev3.figures) fig.Render(f.gnuplot, f.name, f.width, f.height);
+  }
 
   for (const auto& extra : o.extra_figures)
     for (const auto& f : extra(o.out_dir)) rep.figures.push_back(f);
@@ -557,7 +825,7 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
     for (auto& c : extra()) rep.claims.push_back(std::move(c));
 
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  WriteReport(o, rep);
+  WriteReport(o.out_dir, MakeReportInput(rep, o.quick));
   return rep;
 }
 

@@ -17,11 +17,11 @@
 
 #include <nlohmann/json.hpp>
 
-#include "nfoc/control/measured_controller.hpp"
 #include "nfoc/experiments/parallel.hpp"
-#include "nfoc/experiments/twr_scenario.hpp"
-#include "nfoc/model/parameters.hpp"
-#include "nfoc/sim/twr_run.hpp"
+#include "nfoc/twr/measured_controller.hpp"
+#include "nfoc/twr/parameters.hpp"
+#include "nfoc/twr/run.hpp"
+#include "nfoc/twr/scenario.hpp"
 
 namespace nfoc {
 
@@ -112,6 +112,7 @@ struct MonteCarloRun {
   double stop_time_s = 0.0;
   /// The last time |psi| leaves its 2 % band (TwrMetrics); none when it never settles.
   std::optional<double> pitch_settling_time_s;
+  RunNumerics numerics;
 };
 
 /// One pitch of the search: how many of the N plants were run there and how many were
@@ -142,6 +143,8 @@ struct MonteCarloResult {
   std::optional<double> first_failing_deg;    ///< none when every scanned pitch passes
   std::vector<double> passing_above_failure;  ///< scan pitches passing beyond the first failure
   std::vector<PitchLevel> levels;             ///< every pitch evaluated, ascending
+  /// Over the plants at run.pitch_deg and the nominal run (the search's levels keep counts only).
+  RunNumerics numerics;
 };
 
 /// @throws InputError for invalid options or when the nominal design has no stabilising

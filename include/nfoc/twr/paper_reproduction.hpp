@@ -7,6 +7,20 @@
 
 namespace nfoc {
 
+/// How a claim came out, set where the claim is measured (never read back from the verdict).
+enum class ClaimOutcome {
+  kMatches,          ///< ours agrees with the paper within the tolerance the verdict states
+  kDiffers,          ///< measured, and not the paper's value (Claim::reason says how)
+  kNotReproducible,  ///< could not be measured as the paper describes (Claim::reason says why)
+  kOursOnly,         ///< our own addition beside the paper, with no printed value to match
+};
+/// "matches", "differs", "not_reproducible", "ours_only": stable, used in claims.json.
+const char* ToString(ClaimOutcome outcome);
+
+/// The section of the claims measured on the robot as it really is (issue 17): the report gives
+/// them a table of their own under this heading.
+inline constexpr const char* kRealEv3Section = "On a real EV3";
+
 struct Claim {
   std::string id;        ///< "range-nfoc", ...
   std::string section;   ///< where the paper says it
@@ -15,6 +29,24 @@ struct Claim {
   std::string ours;      ///< our value
   std::string settings;  ///< how ours was obtained
   std::string verdict;   ///< matches / differs by ... / not reproduced, and why
+  ClaimOutcome outcome = ClaimOutcome::kNotReproducible;
+  /// One line, for the report's summary: how ours differs, or why it could not be measured
+  /// (empty when it matches).
+  std::string reason{};
+  /// Stems of the figures that show it ("fig06", "table41"), in the order to link them; none
+  /// when no figure does.
+  std::vector<std::string> figures{};
+};
+
+/// A table of our own beside the claims (the recovery bound against every controller): a
+/// section of the report with its title, a note on how it was computed, and its figures.
+struct ReportTable {
+  std::string id;     ///< anchor, e.g. "bound"
+  std::string title;  ///< the section's heading
+  std::string note;   ///< how it was computed (settings, what --quick changes)
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;  ///< each header.size() cells
+  std::vector<std::string> figures{};          ///< figure stems it shows
 };
 
 struct ReproduceOptions {
@@ -35,6 +67,7 @@ struct ReproduceReport {
   std::vector<Claim> claims;
   std::vector<std::string> figures;   ///< files written, relative to out_dir
   std::vector<std::string> warnings;  ///< figures that could not be drawn, with the cause
+  std::vector<ReportTable> tables;    ///< our own sections after the claims
   double seconds = 0.0;
 };
 

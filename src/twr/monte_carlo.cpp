@@ -1,4 +1,4 @@
-#include "nfoc/experiments/monte_carlo.hpp"
+#include "nfoc/twr/monte_carlo.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -55,6 +55,7 @@ namespace {
 
 constexpr std::uint64_t kPlantStream = 0;
 constexpr std::uint64_t kNoiseStream = 1;
+constexpr std::uint64_t kSensorStream = 2;
 constexpr std::uint64_t kNominalRun = std::numeric_limits<std::uint64_t>::max();
 constexpr std::size_t kNominalIndex = std::numeric_limits<std::size_t>::max();
 constexpr std::size_t kBatch = 32;
@@ -151,11 +152,15 @@ MonteCarloRun RunPlant(const MonteCarloOptions& o, const RobotSpec& plant, std::
   // a run's result depends on (seed, index, pitch) only.
   auto e = TwrExperiment::Build(s, &why);
   if (!e) throw InputError("design", "no stabilising controller: " + why.BriefReport());
-  MeasuredController measured(e->controller(), o.measurement, noise_seed);
+  // The EV3 sensors' noise (with --sensors) is a stream of its own, like the measurement's.
+  e->SeedSensors(StreamSeed(o.seed, index, kSensorStream));
+  MeasuredController measured(e->loop_controller(), o.measurement, noise_seed);
   TwrRunOptions run = o.run;
   run.pitch_deg = pitch_deg;
   run.sim.record = Record::kSummary;  // metrics and verdict only, no trajectory
-  const TwrRunResult r = RunTwr(e->plant(), measured, run);
+  TwrRunResult r = RunTwr(e->plant(), measured, run);
+  if (const auto* nfoc = dynamic_cast<const NfocController*>(&e->controller()))
+    r.precision = nfoc->precision_counts();
 
   MonteCarloRun out;
   out.index = index;
@@ -167,6 +172,7 @@ MonteCarloRun RunPlant(const MonteCarloOptions& o, const RobotSpec& plant, std::
   out.final_pitch_rate_deg_s = std::abs(r.metrics.final_state(3)) * kRadToDeg;
   out.stop_time_s = r.sim.stop_time;
   out.pitch_settling_time_s = r.metrics.pitch_settling_time_s;
+  out.numerics = r.numerics();
   const StabilityCriterion& c = o.run.criterion;
   out.margin =
       r.sim.status == RunStatus::kCompleted
@@ -297,6 +303,8 @@ MonteCarloResult RunMonteCarlo(const MonteCarloOptions& o) {
                             o.run.pitch_deg);
   result.plants = pop.RunAll(o.run.pitch_deg);
   for (const auto& r : result.plants) result.successes += r.stable ? 1 : 0;
+  result.numerics = result.nominal.numerics;
+  for (const auto& r : result.plants) result.numerics.Add(r.numerics);
   result.success_rate = static_cast<double>(result.successes) / static_cast<double>(o.runs);
   result.ci95 = WilsonInterval(result.successes, o.runs);
 

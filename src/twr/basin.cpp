@@ -1,4 +1,4 @@
-#include "nfoc/experiments/basin.hpp"
+#include "nfoc/twr/basin.hpp"
 
 #include <cmath>
 #include <filesystem>
@@ -11,8 +11,8 @@
 #include "nfoc/error.hpp"
 #include "nfoc/io/csv.hpp"
 #include "nfoc/io/gnuplot.hpp"
-#include "nfoc/model/parameters.hpp"
 #include "nfoc/model/saturation.hpp"
+#include "nfoc/twr/parameters.hpp"
 
 namespace nfoc {
 
@@ -47,6 +47,12 @@ std::size_t BasinMap::StableCount() const {
   return n;
 }
 
+RunNumerics BasinMap::Numerics() const {
+  RunNumerics total;
+  for (const BasinCell& c : cells) total.Add(c.numerics);
+  return total;
+}
+
 std::vector<std::size_t> BasinShare(std::size_t cells, int share, int shares) {
   if (shares < 1 || share < 0 || share >= shares)
     throw InputError("share",
@@ -72,6 +78,7 @@ BasinCell RunBasinCell(TwrExperiment& experiment, const BasinOptions& options, d
   c.status = r.sim.status;
   c.stop_time_s = r.sim.stop_time;
   c.fallbacks = nfoc ? nfoc->warm_fallbacks() - fallbacks_before : 0;
+  c.numerics = r.numerics();
   if (r.stable) {
     // The last sample with |psi| >= final_pitch_deg (RunTwr's threshold on summary row 1);
     // sample k is at k dt exactly, as Trajectory::t(k) was.

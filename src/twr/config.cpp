@@ -1,12 +1,12 @@
-#include "nfoc/io/config.hpp"
+#include "nfoc/twr/config.hpp"
 
 #include <sstream>
 
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "../io/text_file.hpp"
 #include "nfoc/error.hpp"
-#include "text_file.hpp"
 
 namespace nfoc {
 namespace {
@@ -30,6 +30,35 @@ Eigen::VectorXd VectorAt(const toml::node& node, const std::string& field, Eigen
   return v;
 }
 
+// Keys carry their units; Ev3SensorParams holds SI.
+void ReadSensorKey(const std::string& name, double x, Ev3SensorParams& s) {
+  constexpr double kDeg = 0.017453292519943295;
+  if (name == "gyro_range_deg_s")
+    s.gyro.range_rad_s = x * kDeg;
+  else if (name == "gyro_resolution_deg_s")
+    s.gyro.resolution_rad_s = x * kDeg;
+  else if (name == "gyro_bias_deg_s")
+    s.gyro.bias_rad_s = x * kDeg;
+  else if (name == "gyro_bias_walk_deg_s_sqrt_s")
+    s.gyro.bias_walk_rad_s_sqrt_s = x * kDeg;
+  else if (name == "gyro_noise_deg_s")
+    s.gyro.noise_rad_s = x * kDeg;
+  else if (name == "encoder_counts_per_turn")
+    s.encoder.counts_per_turn = x;
+  else if (name == "battery_V")
+    s.drive.battery_V = x;
+  else if (name == "duty_resolution_percent")
+    s.drive.duty_resolution_percent = x;
+  else if (name == "dead_band_percent")
+    s.drive.dead_band_percent = x;
+  else
+    throw InputError("sensors." + name,
+                     "unknown key, expected one of gyro_range_deg_s gyro_resolution_deg_s "
+                     "gyro_bias_deg_s gyro_bias_walk_deg_s_sqrt_s gyro_noise_deg_s "
+                     "encoder_counts_per_turn battery_V duty_resolution_percent "
+                     "dead_band_percent");
+}
+
 }  // namespace
 
 TwrConfig ParseTwrConfig(const std::string& text, const std::string& origin,
@@ -45,8 +74,8 @@ TwrConfig ParseTwrConfig(const std::string& text, const std::string& origin,
   TwrConfig cfg = base;
   for (const auto& [key, node] : root) {
     const std::string table(key.str());
-    if (table != "robot" && table != "weights")
-      throw InputError(table, "unknown table, expected [robot] or [weights]");
+    if (table != "robot" && table != "weights" && table != "sensors")
+      throw InputError(table, "unknown table, expected [robot], [weights] or [sensors]");
     const toml::table* t = node.as_table();
     if (!t) throw InputError(table, "expected a table");
     for (const auto& [k, v] : *t) {
@@ -59,6 +88,10 @@ TwrConfig ParseTwrConfig(const std::string& text, const std::string& origin,
           cfg.weights.R = VectorAt(v, field, 2);
         else
           throw InputError(field, "unknown key, expected Q or R");
+        continue;
+      }
+      if (table == "sensors") {
+        ReadSensorKey(name, NumberAt(v, field), cfg.sensors);
         continue;
       }
       RobotSpec& r = cfg.robot;
@@ -100,6 +133,7 @@ TwrConfig ParseTwrConfig(const std::string& text, const std::string& origin,
   }
   cfg.robot.Resolve();  // validates every field, names the first bad one
   cfg.weights.Validate();
+  cfg.sensors.Validate();
   return cfg;
 }
 

@@ -1,0 +1,45 @@
+#pragma once
+// The robot's stabilisation range: FindStabilisationLimit's probe for a TwrScenario, and the
+// range repeated at halved steps until it converges.
+#include <vector>
+
+#include "nfoc/experiments/range_search.hpp"
+#include "nfoc/twr/run.hpp"
+#include "nfoc/twr/scenario.hpp"
+
+namespace nfoc {
+
+/// The probe for a scenario: one TwrExperiment per worker, built on first use.
+/// @p run carries dt, duration, integrator and criterion; its pitch is set per probe.
+/// @p workers must be at least the search's WorkerCount(options.parallel); a call from a worker
+/// beyond it throws InputError("workers", ...).
+StabilityProbe MakeTwrProbe(const TwrScenario& scenario, const TwrRunOptions& run,
+                            unsigned workers);
+
+/// One rung of the step ladder.
+struct RangeAtStep {
+  double dt = 0.0;
+  RangeResult range;
+};
+
+struct StepLadderOptions {
+  double first_dt = 1e-3;
+  double min_dt = 1.25e-5;  ///< stop halving here even if not converged
+};
+
+struct RangeLadderResult {
+  std::vector<RangeAtStep> steps;  ///< in the order run, dt halving
+  /// The last two answers differ by at most one grid step (the resolution).
+  bool converged = false;
+  /// The answer at the finest step run (the converged one when converged).
+  const RangeAtStep& final_step() const { return steps.back(); }
+};
+
+/// Repeats the search at halved steps until the answer moves by less than the resolution.
+/// @throws InputError for invalid options.
+RangeLadderResult FindStabilisationLimitOverSteps(const TwrScenario& scenario,
+                                                  const TwrRunOptions& run,
+                                                  const RangeSearchOptions& options,
+                                                  const StepLadderOptions& ladder);
+
+}  // namespace nfoc

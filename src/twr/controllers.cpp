@@ -1,0 +1,54 @@
+#include "nfoc/twr/controllers.hpp"
+
+#include <fmt/format.h>
+
+#include "nfoc/control/lqr.hpp"
+#include "nfoc/control/nfoc_controller.hpp"
+#include "nfoc/error.hpp"
+
+namespace nfoc {
+
+void TwrWeights::Validate() const {
+  if (Q.size() != 5)
+    throw InputError("weights.Q", fmt::format("needs 5 entries, got {}", Q.size()));
+  if (R.size() != 2)
+    throw InputError("weights.R", fmt::format("needs 2 entries, got {}", R.size()));
+  for (Eigen::Index i = 0; i < Q.size(); ++i)
+    internal::RequireNonNegative(fmt::format("weights.Q[{}]", i), Q(i));
+  for (Eigen::Index i = 0; i < R.size(); ++i)
+    internal::RequirePositive(fmt::format("weights.R[{}]", i), R(i));
+}
+
+ControllerKind ParseControllerKind(std::string_view name) {
+  if (name == "loc") return ControllerKind::kLoc;
+  if (name == "nfoc") return ControllerKind::kNfoc;
+  throw InputError("controller",
+                   fmt::format("unknown controller '{}', expected loc or nfoc", name));
+}
+
+const char* ToString(ControllerKind kind) {
+  return kind == ControllerKind::kLoc ? "loc" : "nfoc";
+}
+
+ControllerDesign DesignTwrController(ControllerKind kind, const TwrModel& model,
+                                     const TwrWeights& weights, const CareOptions& options) {
+  weights.Validate();
+  const Eigen::MatrixXd Q = weights.Q.asDiagonal();
+  const Eigen::MatrixXd R = weights.R.asDiagonal();
+  ControllerDesign design;
+  if (kind == ControllerKind::kLoc) {
+    Eigen::MatrixXd A, B;
+    model.Linearised(A, B);
+    LqrResult lqr = Lqr(A, B, Q, R, options);
+    design.summary = lqr.summary;
+    if (lqr.summary.IsUsable())
+      design.controller = std::make_unique<LinearController>(lqr.K, lqr.summary, "loc");
+    return design;
+  }
+  auto nfoc = std::make_unique<NfocController>(model, Q, R, options);
+  design.summary = nfoc->UpdateGain(Eigen::VectorXd::Zero(TwrModel::kStates));
+  if (design.summary.IsUsable()) design.controller = std::move(nfoc);
+  return design;
+}
+
+}  // namespace nfoc

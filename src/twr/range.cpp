@@ -1,0 +1,69 @@
+#include "nfoc/twr/range.hpp"
+
+#include <cmath>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "nfoc/error.hpp"
+
+namespace nfoc {
+
+StabilityProbe MakeTwrProbe(const TwrScenario& scenario, const TwrRunOptions& run,
+                            unsigned workers) {
+  scenario.Validate();
+  auto pool = std::make_shared<std::vector<std::unique_ptr<TwrExperiment>>>(workers);
+  // Building once up front reports a failed design before any sweep starts.
+  CareSummary why;
+  (*pool)[0] = TwrExperiment::Build(scenario, &why);
+  if (!(*pool)[0]) throw InputError("design", "no stabilising controller: " + why.BriefReport());
+  return [pool, scenario, run](double pitch_deg, unsigned worker) {
+    // A search with more workers than the pool would index past it (found by ASan).
+    if (worker >= pool->size())
+      throw InputError("workers", fmt::format("probe built for {} workers, called from worker {}",
+                                              pool->size(), worker));
+    auto& e = (*pool)[worker];
+    if (!e) e = TwrExperiment::Build(scenario, nullptr);
+    TwrRunOptions o = run;
+    o.pitch_deg = pitch_deg;
+    o.sim.record = Record::kSummary;  // the verdict is all a probe needs
+    const TwrRunResult r = e->Run(o);
+    return RangeProbe{pitch_deg, r.stable, r.verdict, r.numerics()};
+  };
+}
+
+RangeLadderResult FindStabilisationLimitOverSteps(const TwrScenario& scenario,
+                                                  const TwrRunOptions& run,
+                                                  const RangeSearchOptions& options,
+                                                  const StepLadderOptions& ladder) {
+  internal::RequirePositive("dt", ladder.first_dt);
+  internal::RequirePositive("min_dt", ladder.min_dt);
+  RangeLadderResult out;
+  const unsigned workers = WorkerCount(options.parallel);
+  for (double dt = ladder.first_dt; dt >= ladder.min_dt * (1 - 1e-12); dt /= 2) {
+    TwrRunOptions r = run;
+    r.sim.dt = dt;
+    RangeSearchOptions o = options;
+    if (!o.parallel.progress_label.empty())
+      o.parallel.progress_label = fmt::format("{} dt={:g}", options.parallel.progress_label, dt);
+    // Finer steps start from the previous answer; the first step scans the whole interval.
+    if (!out.steps.empty() && out.steps.back().range.last_stable_deg)
+      o.hint_deg = out.steps.back().range.last_stable_deg;
+    // The every-step loop's sensors sample at each rung's own step.
+    TwrScenario sc = scenario;
+    if (sc.sensing && r.sim.control_period == 0.0) sc.sensing->period_s = dt;
+    out.steps.push_back({dt, FindStabilisationLimit(MakeTwrProbe(sc, r, workers), o)});
+    const auto n = out.steps.size();
+    if (n >= 2) {
+      const auto& a = out.steps[n - 2].range.last_stable_deg;
+      const auto& b = out.steps[n - 1].range.last_stable_deg;
+      if (a && b && std::abs(*a - *b) < options.resolution_deg * (1 + 1e-9)) {
+        out.converged = true;
+        break;
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace nfoc
