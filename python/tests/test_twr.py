@@ -1,0 +1,102 @@
+"""nfoc.twr: the robot, its scenarios and sweeps, against the paper and the C++ results."""
+import math
+
+import numpy as np
+import pytest
+
+import nfoc
+from nfoc import twr
+
+# The paper prints K_l to three decimals: half a unit of the last digit.
+PRINTED_TOL = 5e-4 + 1e-12
+
+
+def test_lqr_gives_the_papers_K_l():
+    A, B = twr.model(twr.parameters("ev3")).linearised()
+    K, S, E = nfoc.lqr(A, B, np.diag(twr.Q_PAPER), np.diag(twr.R_PAPER))
+    assert K.shape == (2, 5)
+    for row in K:
+        np.testing.assert_allclose(row, [-1.391, -1.449, -59.848, -7.168, -0.5], rtol=0,
+                                   atol=PRINTED_TOL)
+    assert np.all(E.real < 0)
+
+
+def test_parameters_and_overrides():
+    p = twr.parameters("ev3", M=0.7)
+    assert p.M == 0.7 and p.L is None  # L derives from H
+    assert p.resolve().L == pytest.approx(p.H / 2)
+    with pytest.raises(nfoc.InputError) as e:
+        twr.parameters("ev3", M=-1.0)
+    assert e.value.field.endswith("M")
+    with pytest.raises(nfoc.InputError) as e:
+        twr.parameters("nope")
+    assert e.value.field == "params"
+    assert "nxtway-gs" in twr.preset_names()
+
+
+def test_nfoc_from_60_deg_is_stable_and_matches_generic_simulate():
+    r = twr.run(twr.Scenario("nfoc"), 60.0)
+    assert r.stable and r.status == "completed", r.verdict
+    assert r.x.shape == (5, 10001) and r.t[-1] == pytest.approx(10.0)
+    assert r.metrics["peak_pitch_deg"] == pytest.approx(60.0)
+    # The same run through the generic API: the same plant and controller, the same numbers.
+    plant = twr.model("ev3")
+    c = nfoc.NfocController(plant, np.diag(twr.Q_PAPER), np.diag(twr.R_PAPER))
+    g = nfoc.simulate(plant, c, [0, 0, math.radians(60.0), 0, 0])
+    np.testing.assert_array_equal(g.x, r.x)
+
+
+def test_loc_well_beyond_its_range_is_not_stable():
+    r = twr.run(twr.Scenario("loc"), 80.0)  # the paper's LOC range ends at 65.7 deg
+    assert not r.stable and r.verdict
+
+
+def test_paper_run_is_the_papers_setting():
+    r = twr.paper_run("figure11_loc")  # LOC from 5 deg
+    assert r.stable and r.metrics["peak_pitch_deg"] == pytest.approx(5.0)
+
+
+def test_saturated_scenario_keeps_the_voltage_within_the_limit():
+    r = twr.run(twr.Scenario("nfoc", saturation="ev3"), 20.0, duration=3.0)
+    assert r.x.shape[0] == 6  # x6, the saturation's argument
+    assert np.abs(r.v).max() <= 8.3 + 1e-9
+
+
+def test_range_is_the_cli_shape_and_near_the_paper():
+    # LOC is cheap: its whole range search at a coarse resolution.
+    j = twr.range(twr.Scenario("loc"), resolution=0.5, scan_step=5.0)
+    assert set(["last_stable_deg", "first_unstable_deg", "failure_verdict", "runs", "scenario",
+                "criterion"]) <= set(j)
+    # The paper's 65.7 deg; at dt = 1 ms and 0.5 deg resolution within a few degrees.
+    assert 60.0 < j["last_stable_deg"] < 70.0
+    assert j["first_unstable_deg"] - j["last_stable_deg"] <= 0.5 + 1e-9
+
+
+def test_basin_maps_and_thread_independence():
+    kw = dict(pitch=(-60.0, 60.0, 5), pitch_rate=(-100.0, 100.0, 3), duration=2.0)
+    one = twr.basin(twr.Scenario("loc"), threads=1, **kw)
+    two = twr.basin(twr.Scenario("loc"), threads=2, **kw)
+    assert one["stable_map"].shape == (3, 5) and one["cells"] == 15
+    assert one["stable"] == int(one["stable_map"].sum())
+    assert one["stable_map"][1, 2]  # upright and still is stable
+    np.testing.assert_array_equal(one["stable_map"], two["stable_map"])
+    np.testing.assert_array_equal(one["settle_time_s"], two["settle_time_s"])
+    assert np.isnan(one["settle_time_s"][~one["stable_map"]]).all()
+
+
+def test_montecarlo_is_the_cli_shape():
+    j = twr.montecarlo(twr.Scenario("loc"), pitch_deg=20.0, runs=8, search=False, duration=3.0)
+    assert j["runs"] == 8 and 0 <= j["successes"] <= 8
+    assert 0.0 <= j["ci95"][0] <= j["success_rate"] <= j["ci95"][1] <= 1.0
+
+
+def test_bad_scenario_input_names_the_field():
+    with pytest.raises(nfoc.InputError) as e:
+        twr.Scenario("pid")
+    assert e.value.field == "controller"
+    with pytest.raises(nfoc.InputError) as e:
+        twr.Scenario("nfoc", saturation="lots")
+    assert e.value.field == "saturation"
+    with pytest.raises(nfoc.InputError) as e:
+        twr.basin(twr.Scenario("loc"), pitch=(10.0, -10.0, 5))
+    assert "pitch" in e.value.field
