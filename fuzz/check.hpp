@@ -17,29 +17,51 @@ namespace nfoc::fuzz {
   std::abort();
 }
 
-/// The postconditions SolveCare documents for a usable summary, on P and K of size n x n, m x n.
-inline void CheckUsable(const CareSummary& s, const Eigen::MatrixXd& P, const Eigen::MatrixXd& K,
-                        double residual_tolerance) {
+/// The postconditions SolveCare documents for a usable summary, on P and K of size n x n, m x n,
+/// or on K alone when the caller holds no P (`P == nullptr`: a controller design). A gain can be
+/// finite while P is not (R^-1 B' P scales it down), so without P only "inside double's range
+/// implies finite" can be checked, not its converse.
+inline void CheckUsableParts(const CareSummary& s, const Eigen::MatrixXd* P,
+                             const Eigen::MatrixXd& K, double residual_tolerance) {
   if (!s.IsUsable()) {
     if (s.message.empty()) Fail("a failed solve without a message", s);
     return;
   }
-  // NfocController's extended-precision fallback reports success with a message saying so.
-  const bool fallback = s.message.find("fallback") != std::string::npos;
-  if (!s.message.empty() && !fallback) Fail("success with a message", s);
-  if (!P.allFinite() || !K.allFinite()) Fail("success with non-finite P or K", s);
+  if (!s.message.empty()) Fail("success with a message", s);
+  // Entries beyond double's range are +-inf in the double views, and only a multiprecision
+  // solution that says so may have them; a NaN is never a solution.
+  if ((P && P->hasNaN()) || K.hasNaN()) Fail("success with NaN in P or K", s);
+  const bool finite = (!P || P->allFinite()) && K.allFinite();
+  if (s.within_double_range && !finite) Fail("non-finite P or K inside double's range", s);
+  if (P && finite && !s.within_double_range) Fail("within_double_range disagrees with P and K", s);
+  if (!finite && s.method != CareMethod::kMultiprecision)
+    Fail("success with non-finite P or K outside the multiprecision path", s);
   if (!(s.relative_residual >= 0.0 && s.relative_residual <= residual_tolerance))
     Fail("success with a residual outside [0, tolerance]", s);
-  // The two SolveCare methods, and the extended-precision fallback, compute the closed-loop
-  // eigenvalues; a warm controller update certifies the closed loop by a Lyapunov function
-  // instead and leaves them NaN, so only those are held to them.
+  // The two SolveCare methods compute the closed-loop eigenvalues; a warm or multiprecision
+  // controller update certifies the closed loop by a Lyapunov function instead and leaves them
+  // NaN, so only those are held to them.
   const bool reference =
       s.method == CareMethod::kHamiltonianSchur || s.method == CareMethod::kSlicotSb02od;
   if (reference && !(s.spectral_abscissa < 0.0)) Fail("success without a Hurwitz closed loop", s);
   if (reference && !s.closed_loop_eigenvalues.allFinite())
     Fail("success with non-finite eigenvalues", s);
+  if (!P) return;
   // Both backends symmetrise P explicitly: exactly symmetric up to the rounding of the average.
-  if (!((P - P.transpose()).norm() <= 1e-12 * P.norm())) Fail("success with asymmetric P", s);
+  if (finite && !((*P - P->transpose()).norm() <= 1e-12 * P->norm()))
+    Fail("success with asymmetric P", s);
+  if (!finite && *P != P->transpose()) Fail("success with asymmetric P", s);
+}
+
+inline void CheckUsable(const CareSummary& s, const Eigen::MatrixXd& P, const Eigen::MatrixXd& K,
+                        double residual_tolerance) {
+  CheckUsableParts(s, &P, K, residual_tolerance);
+}
+
+/// A controller design's summary and gain, without its P.
+inline void CheckUsableGain(const CareSummary& s, const Eigen::MatrixXd& K,
+                            double residual_tolerance) {
+  CheckUsableParts(s, nullptr, K, residual_tolerance);
 }
 
 }  // namespace nfoc::fuzz

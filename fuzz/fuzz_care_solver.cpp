@@ -3,7 +3,7 @@
 // consistent size (NaN, Inf, huge and tiny entries, indefinite or singular R, zero B,
 // unstabilisable pairs); a kSuccess is a finite, symmetric, stabilising P within the residual
 // tolerance; a workspace reused after another problem gives the same answer as a fresh one. The
-// same for NfocController's warm-started updates and for SolveCareExtended, where cheap.
+// same for NfocController's warm-started updates and for MultiprecisionCareSolver, where cheap.
 //
 // Input layout: n (0..8), m (0..3), a shape byte, an options byte, then the entries of A, B, Q
 // (or its factor C), R (or its factor D), each as a kind byte and its payload (see Entry()).
@@ -23,7 +23,7 @@
 #include "nfoc/error.hpp"
 #include "nfoc/model/plant.hpp"
 #include "nfoc/riccati/care.hpp"
-#include "nfoc/riccati/care_extended.hpp"
+#include "nfoc/riccati/care_multiprecision.hpp"
 
 namespace {
 
@@ -172,7 +172,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     FuzzPlant plant(A, B, E);
     nfoc::NfocController c(plant, Q, R, options);
     c.set_warm_start(nfoc::WarmStartOptions{.enabled = true});
-    if (opts & 0x80) c.set_extended_fallback(nfoc::ExtendedPrecision::kLongDouble);
+    // Multiprecision only on request, and capped low: raising the precision on a hopeless
+    // problem would cost the fuzzer seconds an input.
+    nfoc::PrecisionOptions precision;
+    precision.mode = (opts & 0x80) ? nfoc::PrecisionMode::kAuto : nfoc::PrecisionMode::kDouble;
+    precision.max_bits = 256;
+    c.set_precision(precision);
     Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
     for (int k = 0; k < 4; ++k) {
       x(0) = k * step;
@@ -185,12 +190,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       nfoc::fuzz::CheckUsable(cs, c.riccati_solution(), c.gain(), options.residual_tolerance);
     }
   } else if ((opts & 0x80) && n >= 1 && n <= 4 && m >= 1) {
-    // Extended precision: binary128 is software arithmetic, so only small problems.
-    const auto precision =
-        (shape & 0x40) ? nfoc::ExtendedPrecision::kQuad : nfoc::ExtendedPrecision::kLongDouble;
-    const nfoc::ExtendedCareResult ext = nfoc::SolveCareExtended(A, B, Q, R, precision);
-    if (ext.ok && (!ext.P.allFinite() || ext.P.rows() != n || !(ext.relative_residual >= 0.0)))
-      nfoc::fuzz::Fail("extended solve ok with a non-finite P or residual", s);
+    // Multiprecision: software arithmetic, so only small problems.
+    nfoc::MultiprecisionCareSolver mp(n, m);
+    nfoc::MultiprecisionCareOptions mo;
+    mo.bits = (shape & 0x40) ? 192 : 96;
+    const nfoc::MultiprecisionCareSummary& ms = mp.Solve(A, B, Q, R, mo);
+    if (ms.IsUsable() && (mp.P().rows() != n || !(ms.relative_residual >= 0.0) ||
+                          ms.relative_residual > mo.residual_tolerance))
+      nfoc::fuzz::Fail("multiprecision solve certified with a bad P or residual", s);
   }
   return 0;
 }

@@ -7,10 +7,10 @@
 #include <string>
 
 #include "check.hpp"
-#include "nfoc/control/twr_controllers.hpp"
 #include "nfoc/error.hpp"
-#include "nfoc/io/config.hpp"
-#include "nfoc/model/twr_model.hpp"
+#include "nfoc/twr/config.hpp"
+#include "nfoc/twr/controllers.hpp"
+#include "nfoc/twr/model.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
@@ -29,8 +29,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (d.summary.IsUsable() != (d.controller != nullptr))
       nfoc::fuzz::Fail("design usable without a controller, or the reverse", d.summary);
     if (d.controller)
-      nfoc::fuzz::CheckUsable(d.summary, Eigen::MatrixXd::Zero(1, 1), d.controller->gain(),
-                              nfoc::CareOptions{}.residual_tolerance);
+      nfoc::fuzz::CheckUsableGain(d.summary, d.controller->gain(),
+                                  nfoc::CareOptions{}.residual_tolerance);
   }
   return 0;
 }

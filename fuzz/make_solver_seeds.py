@@ -90,8 +90,8 @@ def main():
         "controller_with_fallback":
             seed(2, 1, [[0, 1], [-1, 0]], DI_B, [[1, 0], [0, 0]], [[1]], GRAM | DIAG << 2,
                  opts=0x40 | 0x80, extra=[1, 0, 0, 1, 2]),
-        "extended_long_double": seed(2, 1, DI_A, DI_B, I2, [[1]], DIAG | DIAG << 2, opts=0x80),
-        "extended_quad": seed(2, 1, DI_A, DI_B, I2, [[1]], DIAG | DIAG << 2 | 0x40, opts=0x80),
+        "multiprecision_96": seed(2, 1, DI_A, DI_B, I2, [[1]], DIAG | DIAG << 2, opts=0x80),
+        "multiprecision_192": seed(2, 1, DI_A, DI_B, I2, [[1]], DIAG | DIAG << 2 | 0x40, opts=0x80),
         "nan_in_a": seed(2, 1, [["nan", 1], [0, 0]], DI_B, I2, [[1]], DIAG | DIAG << 2),
         "inf_in_q": seed(2, 1, DI_A, DI_B, [[1, "inf"], ["inf", 1]], [[1]], SYM | DIAG << 2),
         "singular_r": seed(2, 2, DI_A, [[1, 1], [1, 1]], I2, [[1, 1], [1, 1]], DIAG | GRAM << 2),

@@ -18,77 +18,26 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "cli_run.hpp"
+#include "nfoc/version.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
+using Result = nfoc::testing_cli::CliResult;
+using nfoc::testing_cli::ExpectInputError;
+using nfoc::testing_cli::ReadAll;
 
-std::string ReadAll(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-std::string ShellQuote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
-class Cli : public ::testing::Test {
+class Cli : public nfoc::testing_cli::CliTest {
  protected:
-  void SetUp() override {
-    static std::atomic<int> counter{0};
-    dir_ = fs::temp_directory_path() /
-           ("nfoc_test_cli_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-
   fs::path Write(const std::string& name, const std::string& text) const {
     const fs::path p = dir_ / name;
     std::ofstream(p, std::ios::binary) << text;
     return p;
   }
-
-  Result Run(const std::vector<std::string>& args) const {
-    std::string cmd = ShellQuote(NFOC_CLI_PATH);
-    // Appended piece by piece: GCC 12 warns (-Wrestrict, a false positive) on "x" + string.
-    for (const auto& a : args) cmd.append(" ").append(ShellQuote(a));
-    const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
-    cmd.append(" >").append(ShellQuote(out.string()));
-    cmd.append(" 2>").append(ShellQuote(err.string())).append(" </dev/null");
-    const int status = std::system(cmd.c_str());
-    Result r;
-    // A signal (a crash) leaves code -1, which no expectation below accepts.
-    if (status != -1 && WIFEXITED(status)) r.code = WEXITSTATUS(status);
-    r.out = ReadAll(out);
-    r.err = ReadAll(err);
-    return r;
-  }
-
-  fs::path dir_;
 };
-
-// The contract for bad input: exit 2, nothing on stdout, exactly one line on stderr that names
-// the field.
-void ExpectInputError(const Result& r, const std::string& field) {
-  EXPECT_EQ(r.code, 2) << "stderr: " << r.err;
-  EXPECT_EQ(r.out, "");
-  ASSERT_FALSE(r.err.empty());
-  EXPECT_EQ(r.err.back(), '\n');
-  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-  EXPECT_NE(r.err.find(field), std::string::npos) << "'" << field << "' not named in: " << r.err;
-}
 
 bool AllFinite(const json& j) {
   if (j.is_number()) return std::isfinite(j.get<double>());
@@ -130,6 +79,12 @@ TEST_F(Cli, HelpOnEverySubcommandExitsZero) {
 
 // ---------------------------------------------------------------------------------------------
 // gains: the paper's numbers through the command line.
+
+TEST_F(Cli, VersionIsThePackagesVersion) {
+  const Result r = Run({"--version"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out, std::string("nfoc ") + nfoc::kVersion + "\n");
+}
 
 TEST_F(Cli, GainsLocJsonIsThePapersKl) {
   const Result r = Run({"gains", "--controller", "loc", "--json"});
@@ -234,6 +189,68 @@ TEST_F(Cli, SimulateCsvWithDefaultsHasOneRowPerStep) {
   // Row 0 is the initial state in SI: psi = 5 deg in rad (printed to 10 significant digits).
   EXPECT_NEAR(t.rows.front()[3], 5.0 * M_PI / 180.0, 1e-9);
   EXPECT_NEAR(t.rows.back()[0], 10.0, 1e-6);  // t printed to 6 decimals
+}
+
+TEST_F(Cli, SimulateSaturatedJsonCountsPrecisionAndCsvHasX6AndW) {
+  // 48 V, Q_c printed, from 55 deg at the coarsest RK4 step: x6 winds up to about 5e17, where
+  // double cannot certify the updates and MPFR does.
+  const fs::path csv = dir_ / "sat.csv";
+  const Result r = Run({"simulate", "--controller", "nfoc", "--saturation", "48", "--pitch", "55",
+                        "--dt", "2.5e-4", "--duration", "2", "--json", "--csv", csv.string()});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  ASSERT_TRUE(j.contains("precision")) << r.out;
+  EXPECT_GT(j["precision"]["double"].get<long>(), 0);
+  EXPECT_GT(j["precision"]["max_bits"].get<int>(), 53);
+  EXPECT_FALSE(j["precision"]["multiprecision"].empty());
+  ASSERT_TRUE(j.contains("peak_abs_x6"));
+  EXPECT_GT(j["peak_abs_x6"].get<double>(), 1e10);
+  const std::string text = ReadAll(csv);
+  EXPECT_EQ(text.substr(0, text.find('\n')), "t,theta,theta_dot,psi,psi_dot,theta_int,v1,v2,x6,w");
+}
+
+// The sweeps' summaries total the precision counts of their runs, with the largest |x6|: the
+// same fields as one run's, over every run the sweep made.
+void ExpectWindupNumerics(const nlohmann::json& j, const std::string& what) {
+  ASSERT_TRUE(j.contains("precision")) << what << ": " << j.dump();
+  EXPECT_GT(j["precision"]["double"].get<long>(), 0) << what;
+  EXPECT_GT(j["precision"]["max_bits"].get<int>(), 53) << what;
+  long mp = 0;
+  for (const auto& [bits, count] : j["precision"]["multiprecision"].items()) {
+    EXPECT_LE(std::stoi(bits), j["precision"]["max_bits"].get<int>()) << what;
+    mp += count.get<long>();
+  }
+  EXPECT_GT(mp, 0) << what;
+  ASSERT_TRUE(j.contains("peak_abs_x6")) << what;
+  EXPECT_GT(j["peak_abs_x6"].get<double>(), 1e10) << what;
+}
+
+TEST_F(Cli, SweepSummariesTotalThePrecisionAndPeakX6OfTheirRuns) {
+  // 48 V, printed Q_c, from 52.5-55 deg at the coarsest RK4 step, runs cut at 0.3 s: each one
+  // passes through the windup (x6 about 1e17 at 55 deg), where MPFR certifies the updates.
+  const Result range = Run({"range", "--controller", "nfoc", "--saturation", "48", "--dt", "2.5e-4",
+                            "--duration", "0.3", "--lo", "52.5", "--hi", "55", "--resolution",
+                            "2.5", "--scan-step", "2.5", "--json"});
+  ASSERT_EQ(range.code, 0) << range.err;
+  ExpectWindupNumerics(nlohmann::json::parse(range.out), "range");
+  const Result basin = Run({"basin", "--controller", "nfoc", "--saturation", "48", "--dt", "2.5e-4",
+                            "--duration", "0.3", "--pitch-range", "52.5:55:2", "--pitch-rate-range",
+                            "0:10:2", "--out", (dir_ / "basin").string(), "--json"});
+  ASSERT_EQ(basin.code, 0) << basin.err;
+  ExpectWindupNumerics(nlohmann::json::parse(basin.out), "basin");
+  const Result mc =
+      Run({"montecarlo", "--controller", "nfoc", "--saturation", "48", "--dt", "2.5e-4",
+           "--duration", "0.3", "--pitch", "55", "--runs", "2", "--no-search", "--json"});
+  ASSERT_EQ(mc.code, 0) << mc.err;
+  ExpectWindupNumerics(nlohmann::json::parse(mc.out), "montecarlo");
+  // LOC has no Riccati updates to count and, unsaturated, no x6.
+  const Result loc =
+      Run({"range", "--controller", "loc", "--dt", "1e-3", "--duration", "0.3", "--lo", "10",
+           "--hi", "12.5", "--resolution", "2.5", "--scan-step", "2.5", "--json"});
+  ASSERT_EQ(loc.code, 0) << loc.err;
+  const nlohmann::json lj = nlohmann::json::parse(loc.out);
+  EXPECT_FALSE(lj.contains("precision"));
+  EXPECT_FALSE(lj.contains("peak_abs_x6"));
 }
 
 TEST_F(Cli, SimulateCsvFollowsDtAndDuration) {
@@ -438,6 +455,16 @@ const std::vector<BadInput>& BadInputs() {
        "R",
        "",
        R"({"A": [[0, 1], [0, 0]], "B": [[0], [1]], "Q": [[1, 0], [0, 1]], "R": [[0]]})"},
+      {"PrecisionWord",
+       {"simulate", "--pitch", "10", "--saturation", "48", "--precision", "quad"},
+       "--precision"},
+      {"PrecisionTooFewBits",
+       {"simulate", "--pitch", "10", "--saturation", "48", "--precision", "32"},
+       "--precision"},
+      {"PrecisionFraction", {"range", "--saturation", "48", "--precision", "256.5"}, "--precision"},
+      {"MaxPrecisionBelowStart",
+       {"simulate", "--pitch", "10", "--saturation", "48", "--max-precision", "100"},
+       "--max-precision"},
       {"CareQIndefinite",
        {"care", "--input", "{json}"},
        "Q",

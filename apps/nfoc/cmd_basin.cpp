@@ -12,7 +12,7 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "nfoc/error.hpp"
-#include "nfoc/experiments/basin.hpp"
+#include "nfoc/twr/basin.hpp"
 #include "process_group.hpp"
 #include "scenario_options.hpp"
 
@@ -46,6 +46,7 @@ BasinCell Unpack(const double* w) {
 Command AddBasin(CLI::App& app) {
   struct Opts {
     ScenarioOptions scenario;
+    SamplingOptions sampling;
     std::string pitch_range = "-90:90:61", rate_range = "-600:600:61", out;
     double dt = 1e-3, duration = 5.0;
     unsigned threads = 0;
@@ -57,6 +58,7 @@ Command AddBasin(CLI::App& app) {
       "region of attraction: one run per initial (pitch, pitch rate) on a grid, as CSV and an "
       "image; under mpirun the grid is split across the ranks");
   o->scenario.Add(*sub);
+  o->sampling.Add(*sub);
   sub->add_option("--pitch-range", o->pitch_range, "initial pitch grid A:B:N [deg]")
       ->capture_default_str();
   sub->add_option("--pitch-rate-range", o->rate_range, "initial pitch-rate grid A:B:N [deg/s]")
@@ -79,6 +81,7 @@ Command AddBasin(CLI::App& app) {
         ParseGridAxis(o->rate_range, "--pitch-rate-range", GridAxis::Spacing::kLinear);
     b.run.sim.dt = o->dt;
     b.run.sim.duration = o->duration;
+    o->sampling.Apply(o->scenario, b.scenario, b.run.sim);
     b.Validate();
     // An unwritable --out is found before the sweep, not after it.
     if (std::error_code ec; !std::filesystem::create_directories(o->out, ec) && ec)
@@ -98,7 +101,13 @@ Command AddBasin(CLI::App& app) {
     packed.reserve(mine.size() * kCellWords);
     for (std::size_t i : mine) Pack(map.cells[i], packed);
     const auto gathered = group.GatherToRoot(packed);
+    // Per-cell precision counts vary in length: each process sends its share's total instead.
+    RunNumerics mine_total;
+    for (std::size_t i : mine) mine_total.Add(map.cells[i].numerics);
+    const auto gathered_numerics = group.GatherToRoot(PackNumerics(mine_total));
     if (!group.is_root()) return 0;
+    RunNumerics numerics;
+    for (const auto& w : gathered_numerics) numerics.Add(UnpackNumerics(w));
     for (int r = 0; r < group.size(); ++r) {
       const std::vector<std::size_t> share = BasinShare(total, r, group.size());
       const std::vector<double>& w = gathered[static_cast<std::size_t>(r)];
@@ -127,6 +136,7 @@ Command AddBasin(CLI::App& app) {
       j["threads_per_process"] = b.parallel.threads;
       j["wall_s"] = seconds;
       j["warm_fallbacks"] = fallbacks;
+      j.update(ToJson(numerics));
       j["paper_range_deg"] = NumberOrNull(paper);
       j["csv"] = (std::filesystem::path(o->out) / "basin.csv").string();
       j["figure_problem"] = figure_problem;
@@ -141,6 +151,8 @@ Command AddBasin(CLI::App& app) {
           100.0 * static_cast<double>(map.StableCount()) / static_cast<double>(map.size()),
           group.size(), b.parallel.threads, seconds, fallbacks, o->out,
           figure_problem.empty() ? ", basin.png, basin.svg" : "");
+      if (const std::string n = DescribeNumerics(numerics); !n.empty())
+        std::cout << "  over the cells' runs: " << n << "\n";
       if (paper)
         std::cout << fmt::format("  the paper's single-angle range, marked: {:.1f} deg\n", *paper);
       if (!figure_problem.empty()) std::cout << "  no figure: " << figure_problem << "\n";

@@ -13,12 +13,12 @@
 
 #include "commands.hpp"
 #include "common.hpp"
-#include "nfoc/analysis/controllability_figures.hpp"
 #include "nfoc/error.hpp"
-#include "nfoc/experiments/twr_scenario.hpp"
 #include "nfoc/io/csv.hpp"
 #include "nfoc/io/gnuplot.hpp"
 #include "nfoc/model/saturation.hpp"
+#include "nfoc/twr/controllability_figures.hpp"
+#include "nfoc/twr/scenario.hpp"
 #include "scenario_options.hpp"
 
 namespace nfoc::cli {

@@ -6,9 +6,9 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "nfoc/control/nfoc_controller.hpp"
-#include "nfoc/control/twr_controllers.hpp"
 #include "nfoc/error.hpp"
-#include "nfoc/sim/twr_run.hpp"
+#include "nfoc/twr/controllers.hpp"
+#include "nfoc/twr/run.hpp"
 
 namespace nfoc::cli {
 

@@ -12,8 +12,8 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "nfoc/error.hpp"
-#include "nfoc/experiments/monte_carlo.hpp"
 #include "nfoc/io/csv.hpp"
+#include "nfoc/twr/monte_carlo.hpp"
 #include "scenario_options.hpp"
 
 namespace nfoc::cli {
@@ -94,16 +94,6 @@ MeasurementOptions ParseNoise(const std::string& text) {
   return m;
 }
 
-// A whole number in [0, 2^64): digits only (CLI11 would wrap "-1" round to 2^64 - 1).
-std::uint64_t ParseSeed(const std::string& text) {
-  std::uint64_t v = 0;
-  const char* last = text.data() + text.size();
-  const auto [end, ec] = std::from_chars(text.data(), last, v);
-  if (text.empty() || ec != std::errc() || end != last)
-    throw InputError("--seed", fmt::format("expected a whole number in [0, 2^64), got '{}'", text));
-  return v;
-}
-
 std::string Params(const RobotSpec& r) {
   std::string out;
   for (const auto& p : SampledParameters())
@@ -120,6 +110,7 @@ std::string Margin(double m) {
 Command AddMontecarlo(CLI::App& app) {
   struct Opts {
     ScenarioOptions scenario;
+    SamplingOptions sampling;
     double pitch_deg = 0.0, dt = 1e-3, duration = 10.0, delay = 0.0;
     long long runs = 100;
     std::vector<std::string> spread;
@@ -139,6 +130,7 @@ Command AddMontecarlo(CLI::App& app) {
       "nominal), with a 95 % Wilson interval, the worst cases and the largest pitch stabilised in "
       "at least 95 % of them");
   o->scenario.Add(*sub);
+  o->sampling.Add(*sub, false);
   sub->add_option("--pitch", o->pitch_deg, "initial pitch x3 [deg]")
       ->check(RealNumber())
       ->required();
@@ -196,6 +188,7 @@ Command AddMontecarlo(CLI::App& app) {
     mc.run.sim.dt = o->dt;
     mc.run.sim.duration = o->duration;
     Flagged([&] { mc.run.sim.Validate(); });
+    o->sampling.Apply(o->scenario, mc.scenario, mc.run.sim);
     mc.measurement.delay_steps = Flagged([&] { return DelayInSteps(o->delay, o->dt); });
     mc.seed = ParseSeed(o->seed);
     mc.search.enabled = !o->no_search;
@@ -214,7 +207,8 @@ Command AddMontecarlo(CLI::App& app) {
     }
 
     const MonteCarloResult r = Flagged([&] { return RunMonteCarlo(mc); });
-    const nlohmann::json j = MonteCarloJson(mc, r);
+    nlohmann::json j = MonteCarloJson(mc, r);
+    j.update(ToJson(r.numerics));
     if (!o->out.empty()) {
       const fs::path dir(o->out);
       WriteFileAtomically((dir / "plants.csv").string(), MonteCarloPlantsCsv(r), "--out");
@@ -232,6 +226,8 @@ Command AddMontecarlo(CLI::App& app) {
         "(Wilson score)\n",
         mc.run.pitch_deg, r.successes, r.runs, r.success_rate, r.ci95.lo, r.ci95.hi);
     std::cout << fmt::format("  nominal robot: {}\n", r.nominal.verdict);
+    if (const std::string n = DescribeNumerics(r.numerics); !n.empty())
+      std::cout << "  over the runs from " << mc.run.pitch_deg << " deg: " << n << "\n";
     if (!r.worst.empty()) {
       std::cout << "  worst cases (unstable first, then the largest criterion margin "
                    "max(peak|psi|/max, |psi(T)|/final, |psi_dot(T)|/final rate), then the "

@@ -6,7 +6,7 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "nfoc/error.hpp"
-#include "nfoc/experiments/range_search.hpp"
+#include "nfoc/twr/range.hpp"
 #include "scenario_options.hpp"
 
 namespace nfoc::cli {
@@ -18,12 +18,14 @@ nlohmann::json ToJson(const RangeResult& r) {
   j["failure_verdict"] = r.failure_verdict;
   j["stable_above_failure_deg"] = r.stable_above_failure;
   j["runs"] = r.probes.size();
+  j.update(ToJson(r.numerics));
   return j;
 }
 
 Command AddRange(CLI::App& app) {
   struct Opts {
     ScenarioOptions scenario;
+    SamplingOptions sampling;
     double dt = 0.0, duration = 10.0, resolution = 0.01, lo = 0.0, hi = 90.0, scan_step = 2.5;
     double min_dt = 1.25e-5;
     unsigned threads = 0;
@@ -33,6 +35,7 @@ Command AddRange(CLI::App& app) {
   CLI::App* sub = app.add_subcommand(
       "range", "largest initial pitch (other states zero) from which the robot is stabilised");
   o->scenario.Add(*sub);
+  o->sampling.Add(*sub);
   sub->add_option("--dt", o->dt,
                   "step [s]; without it the search repeats at halved steps from 1e-3 s until the "
                   "answer moves by at most the resolution");
@@ -46,7 +49,7 @@ Command AddRange(CLI::App& app) {
   sub->add_option("--threads", o->threads, "worker threads (0: every core)")->capture_default_str();
   sub->add_flag("--json", o->json, "print the result as JSON");
   return [o]() {
-    const TwrScenario scenario = o->scenario.Build();
+    TwrScenario scenario = o->scenario.Build();
     TwrRunOptions run;
     run.sim.duration = o->duration;
     RangeSearchOptions search;
@@ -66,8 +69,11 @@ Command AddRange(CLI::App& app) {
       ladder.min_dt = o->min_dt;
     }
     run.sim.dt = ladder.first_dt;
-    run.sim.Validate();
-    const RangeLadderResult r = FindStabilisationLimitOverSteps(scenario, run, search, ladder);
+    o->sampling.Apply(o->scenario, scenario, run.sim);
+    // Every rung's dt must divide the period too (checked again per rung).
+    const RangeLadderResult r = AsFlag("control_period", "--period", [&] {
+      return FindStabilisationLimitOverSteps(scenario, run, search, ladder);
+    });
     const RangeAtStep& fin = r.final_step();
     if (o->json) {
       nlohmann::json j = ToJson(fin.range);
@@ -102,6 +108,8 @@ Command AddRange(CLI::App& app) {
                                fin.dt);
       if (!fin.range.failure_verdict.empty())
         std::cout << "  at the first unstable angle: " << fin.range.failure_verdict << "\n";
+      if (const std::string n = DescribeNumerics(fin.range.numerics); !n.empty())
+        std::cout << "  over the search's runs at this step: " << n << "\n";
       if (!fin.range.stable_above_failure.empty())
         std::cout << fmt::format(
             "  note: stable again above the failure at {} deg (not an interval)\n",

@@ -9,9 +9,9 @@
 
 #include "commands.hpp"
 #include "common.hpp"
-#include "nfoc/analysis/controllability_figures.hpp"
-#include "nfoc/experiments/paper_reproduction.hpp"
 #include "nfoc/model/saturation.hpp"
+#include "nfoc/twr/controllability_figures.hpp"
+#include "nfoc/twr/paper_reproduction.hpp"
 
 namespace nfoc::cli {
 
@@ -162,6 +162,14 @@ Claim EdgesClaim(const MapState& state) {
   c.verdict = !complete       ? "not reproduced: no edge found on the grid"
               : worst <= 0.05 ? fmt::format("matches (within {:.1f} %)", 100 * worst)
                               : fmt::format("differs by up to {:.0f} %", 100 * worst);
+  c.outcome = !complete       ? ClaimOutcome::kNotReproducible
+              : worst <= 0.05 ? ClaimOutcome::kMatches
+                              : ClaimOutcome::kDiffers;
+  if (!complete)
+    c.reason = "no edge found on the grid";
+  else if (worst > 0.05)
+    c.reason = fmt::format("an edge {:.0f} % from the paper's", 100 * worst);
+  c.figures = {"fig16", "fig17"};
   return c;
 }
 

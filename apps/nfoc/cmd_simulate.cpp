@@ -1,30 +1,36 @@
+#include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include <fmt/format.h>
 
 #include "commands.hpp"
 #include "common.hpp"
-#include "nfoc/control/twr_controllers.hpp"
 #include "nfoc/error.hpp"
 #include "nfoc/io/csv.hpp"
-#include "nfoc/sim/twr_run.hpp"
+#include "nfoc/twr/config.hpp"
+#include "nfoc/twr/run.hpp"
+#include "nfoc/twr/scenario.hpp"
+#include "nfoc/twr/sensed_controller.hpp"
+#include "scenario_options.hpp"
 
 namespace nfoc::cli {
 
 Command AddSimulate(CLI::App& app) {
   struct Opts {
-    std::string controller = "nfoc";
+    ScenarioOptions scenario;
     double pitch_deg = 0.0, reference_deg = 0.0, dt = 1e-3, duration = 10.0;
     std::string integrator = "rk4";
+    SamplingOptions sampling;
     std::string csv;
     bool json = false;
-    RobotOptions robot;
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand("simulate", "closed-loop run from an initial pitch");
-  sub->add_option("--controller", o->controller, "loc or nfoc")->capture_default_str();
+  o->scenario.Add(*sub);
   sub->add_option("--pitch", o->pitch_deg, "initial pitch x3 [deg]")
       ->check(RealNumber())
       ->required();
@@ -41,12 +47,12 @@ Command AddSimulate(CLI::App& app) {
                   "rk4 (control held over each step, the paper's procedure) or adaptive "
                   "(Dormand-Prince, control law evaluated continuously)")
       ->capture_default_str();
+  o->sampling.Add(*sub);
   sub->add_option("--csv", o->csv, "write one row per step to this file")->check(NonEmpty());
   sub->add_flag("--json", o->json, "print the run summary as JSON");
-  o->robot.Add(*sub);
   return [o]() {
-    const ControllerKind kind =
-        AsFlag("controller", "--controller", [&] { return ParseControllerKind(o->controller); });
+    TwrScenario scenario =
+        AsFlag("controller", "--controller", [&] { return o->scenario.Build(); });
     TwrRunOptions run;
     run.pitch_deg = o->pitch_deg;
     run.reference_deg = o->reference_deg;
@@ -61,39 +67,62 @@ Command AddSimulate(CLI::App& app) {
     else
       throw InputError("--integrator",
                        fmt::format("unknown '{}', expected rk4 or adaptive", o->integrator));
-    AsFlag("dt", "--dt", [&] { AsFlag("duration", "--duration", [&] { run.sim.Validate(); }); });
+    o->sampling.Apply(o->scenario, scenario, run.sim, o->reference_deg);
     internal::RequireFinite("--pitch", o->pitch_deg);
     internal::RequireFinite("--reference", o->reference_deg);
 
-    const TwrConfig cfg = o->robot.Load();
-    const TwrModel model(cfg.robot.Resolve());
-    ControllerDesign design = DesignTwrController(kind, model, cfg.weights);
-    if (!design.controller) {
-      std::cerr << "nfoc simulate: controller design failed: " << design.summary.BriefReport()
-                << "\n";
+    CareSummary design;
+    std::unique_ptr<TwrExperiment> e = TwrExperiment::Build(scenario, &design);
+    const std::string& controller = o->scenario.controller;
+    if (!e) {
+      std::cerr << "nfoc simulate: controller design failed: " << design.BriefReport() << "\n";
       // A script asking for JSON still gets an object saying why there was no run.
       if (o->json) {
         nlohmann::json j;
-        j["controller"] = o->controller;
+        j["controller"] = controller;
         j["stable"] = false;
         j["status"] = "design_failed";
-        j["reason"] = "controller design failed: " + design.summary.message;
-        j["care"] = ToJson(design.summary);
+        j["reason"] = "controller design failed: " + design.message;
+        j["care"] = ToJson(design);
         std::cout << j.dump(2) << "\n";
       }
       return kExitNumerical;
     }
-    const TwrRunResult r = RunTwr(model, *design.controller, run);
+    const TwrRunResult r = e->Run(run);
+    const SensedController* sensed = e->sensed();
+    const EstimationStats* est =
+        sensed && sensed->options().estimator != EstimatorKind::kExact ? &sensed->stats() : nullptr;
     if (!o->csv.empty()) WriteFileAtomically(o->csv, TwrTrajectoryCsv(r), "--csv");
     const TwrMetrics& mt = r.metrics;
     if (o->json) {
       nlohmann::json j;
-      j["controller"] = o->controller;
+      j["controller"] = controller;
+      j["scenario"] = scenario.Describe();
       j["pitch_deg"] = o->pitch_deg;
       j["reference_deg"] = o->reference_deg;
       j["dt"] = o->dt;
       j["duration"] = o->duration;
       j["integrator"] = o->integrator;
+      j["period"] =
+          o->sampling.period ? nlohmann::json(*o->sampling.period) : nlohmann::json(nullptr);
+      j["compute_delay"] = o->sampling.compute_delay;
+      if (scenario.controller == ControllerKind::kLoc)
+        j["loc_design"] = ToString(scenario.loc_design);
+      if (scenario.controller == ControllerKind::kNfoc)
+        j["nfoc_design"] = ToString(scenario.nfoc_design);
+      j["sensors"] = sensed ? ToString(sensed->options().sensors) : "ideal";
+      j["estimator"] = sensed ? ToString(sensed->options().estimator) : "exact";
+      if (sensed) j["seed"] = scenario.sensor_seed;
+      if (sensed && sensed->options().sensors == SensorSet::kEv3)
+        j["battery_V"] = sensed->options().params.drive.battery_V;
+      j["saturation_V"] = NumberOrNull(scenario.saturation_V);
+      if (est) {
+        j["estimation"] = {
+            {"peak_pitch_error_deg", est->peak_abs_pitch_error_rad * kRadToDeg},
+            {"rms_pitch_error_deg", est->rms_pitch_error_rad() * kRadToDeg},
+            {"samples", est->samples},
+        };
+      }
       j["stable"] = r.stable;
       j["verdict"] = r.verdict;
       j["criterion"] = run.criterion.Describe();
@@ -109,6 +138,8 @@ Command AddSimulate(CLI::App& app) {
       j["theta_settling_time_s"] = NumberOrNull(mt.theta_settling_time_s);
       j["settling_band"] = "2 % of each signal's peak excursion (psi, theta - r)";
       j["final_state"] = ToJson(mt.final_state);
+      if (mt.peak_abs_x6) j["peak_abs_x6"] = *mt.peak_abs_x6;
+      if (r.precision) j["precision"] = ToJson(*r.precision);
       std::cout << j.dump(2) << "\n";
     } else {
       auto opt = [](std::optional<double> v) {
@@ -121,16 +152,38 @@ Command AddSimulate(CLI::App& app) {
       auto sci = [](double v) {
         return std::isfinite(v) ? fmt::format("{:.3e}", v) : std::string("non-finite");
       };
+      const std::string sampled =
+          o->sampling.period
+              ? fmt::format(", period {:g} s{}{}", *o->sampling.period,
+                            o->sampling.compute_delay ? " (one period's delay)" : "",
+                            scenario.loc_design == LocDesign::kDiscrete     ? ", discrete LQR"
+                            : scenario.nfoc_design == NfocDesign::kDiscrete ? ", discrete SDRE"
+                                                                            : "")
+              : std::string();
       std::cout << fmt::format(
-          "{} from psi0 = {:g} deg, r = {:g} deg, {} dt = {:g} s, {:g} s\n"
+          "{} from psi0 = {:g} deg, r = {:g} deg, {} dt = {:g} s{}, {:g} s\n"
           "  {}\n"
           "  peak |v| = {} V, peak |psi_dot| = {} deg/s, peak |psi| = {} deg\n"
           "  settling (2 % band): psi {}, theta {}\n"
           "  final theta = {} rad, psi = {} rad\n",
-          o->controller, o->pitch_deg, o->reference_deg, o->integrator, o->dt, o->duration,
+          controller, o->pitch_deg, o->reference_deg, o->integrator, o->dt, sampled, o->duration,
           r.verdict, fixed(mt.peak_voltage_V, 2), fixed(mt.peak_pitch_rate_deg_s, 1),
           fixed(mt.peak_pitch_deg, 2), opt(mt.pitch_settling_time_s), opt(mt.theta_settling_time_s),
           fixed(mt.final_state(0), 4), sci(mt.final_state(2)));
+      if (mt.peak_abs_x6) std::cout << fmt::format("  peak |x6| = {}\n", sci(*mt.peak_abs_x6));
+      if (sensed) {
+        const SensorLoopOptions& loop = sensed->options();
+        std::cout << fmt::format("  sensors {}{}, estimator {}, seed {}\n", ToString(loop.sensors),
+                                 loop.sensors == SensorSet::kEv3
+                                     ? fmt::format(" ({:g} V battery)", loop.params.drive.battery_V)
+                                     : std::string(),
+                                 ToString(loop.estimator), scenario.sensor_seed);
+      }
+      if (est)
+        std::cout << fmt::format("  pitch estimate error: peak {:.3f} deg, rms {:.3f} deg\n",
+                                 est->peak_abs_pitch_error_rad * kRadToDeg,
+                                 est->rms_pitch_error_rad() * kRadToDeg);
+      if (r.precision) std::cout << "  " << DescribePrecision(*r.precision) << "\n";
     }
     // A run that did not finish is a numerical outcome, reported above; exit 1 says so.
     return r.sim.status == RunStatus::kCompleted ? 0 : kExitNumerical;

@@ -17,5 +17,6 @@ Command AddCtrb(CLI::App& app);
 Command AddReproduce(CLI::App& app);
 Command AddMontecarlo(CLI::App& app);
 Command AddBasin(CLI::App& app);
+Command AddBound(CLI::App& app);
 
 }  // namespace nfoc::cli

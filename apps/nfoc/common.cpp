@@ -96,6 +96,80 @@ nlohmann::json ToJson(const CareSummary& s) {
   return j;
 }
 
+// Digits only, as a whole number in [0, 2^64): digits only (CLI11 would wrap "-1" round to 2^64 -
+// 1).
+std::uint64_t ParseSeed(const std::string& text) {
+  std::uint64_t v = 0;
+  const char* last = text.data() + text.size();
+  const auto [end, ec] = std::from_chars(text.data(), last, v);
+  if (text.empty() || ec != std::errc() || end != last)
+    throw InputError("--seed", fmt::format("expected a whole number in [0, 2^64), got '{}'", text));
+  return v;
+}
+
+nlohmann::json ToJson(const PrecisionCounts& c) {
+  nlohmann::json j;
+  j["double"] = c.double_updates;
+  nlohmann::json mp = nlohmann::json::object();
+  for (const auto& [bits, count] : c.multiprecision) mp[std::to_string(bits)] = count;
+  j["multiprecision"] = mp;
+  j["max_bits"] = c.max_bits;
+  return j;
+}
+
+std::string DescribePrecision(const PrecisionCounts& c) {
+  std::string out = fmt::format("updates: {} in double", c.double_updates);
+  for (const auto& [bits, count] : c.multiprecision)
+    out += fmt::format(", {} at {} bits", count, bits);
+  return out + fmt::format("; highest precision {} bits", c.max_bits);
+}
+
+nlohmann::json ToJson(const RunNumerics& n) {
+  nlohmann::json j = nlohmann::json::object();
+  if (n.precision) j["precision"] = ToJson(*n.precision);
+  if (n.peak_abs_x6) j["peak_abs_x6"] = *n.peak_abs_x6;
+  return j;
+}
+
+std::string DescribeNumerics(const RunNumerics& n) {
+  std::string out = n.precision ? DescribePrecision(*n.precision) : "";
+  if (n.peak_abs_x6)
+    out += fmt::format("{}peak |x6| = {:.3e} V", out.empty() ? "" : "; ", *n.peak_abs_x6);
+  return out;
+}
+
+// [has counts, double updates, max bits, has x6, peak x6, pairs, (bits, count) * pairs]: every
+// count is below 2^53, so doubles carry them exactly.
+std::vector<double> PackNumerics(const RunNumerics& n) {
+  std::vector<double> w = {n.precision ? 1.0 : 0.0,     0.0, 0.0, n.peak_abs_x6 ? 1.0 : 0.0,
+                           n.peak_abs_x6.value_or(0.0), 0.0};
+  if (n.precision) {
+    w[1] = static_cast<double>(n.precision->double_updates);
+    w[2] = n.precision->max_bits;
+    w[5] = static_cast<double>(n.precision->multiprecision.size());
+    for (const auto& [bits, count] : n.precision->multiprecision) {
+      w.push_back(bits);
+      w.push_back(static_cast<double>(count));
+    }
+  }
+  return w;
+}
+
+RunNumerics UnpackNumerics(const std::vector<double>& w) {
+  if (w.size() < 6 || w.size() != 6 + 2 * static_cast<std::size_t>(w[5]))
+    throw std::runtime_error(fmt::format("a run summary of {} words is malformed", w.size()));
+  RunNumerics n;
+  if (w[0] != 0.0) {
+    PrecisionCounts& c = n.precision.emplace();
+    c.double_updates = static_cast<long>(w[1]);
+    c.max_bits = static_cast<int>(w[2]);
+    for (std::size_t i = 6; i < w.size(); i += 2)
+      c.multiprecision.emplace_back(static_cast<int>(w[i]), static_cast<long>(w[i + 1]));
+  }
+  if (w[3] != 0.0) n.peak_abs_x6 = w[4];
+  return n;
+}
+
 std::string FormatMatrix(const Eigen::MatrixXd& M, int decimals, const std::string& indent) {
   std::string out;
   for (Eigen::Index i = 0; i < M.rows(); ++i) {

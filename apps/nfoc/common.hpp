@@ -1,15 +1,19 @@
 #pragma once
 // Shared pieces of the nfoc subcommands: the robot/weights options and JSON helpers.
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "nfoc/control/nfoc_controller.hpp"
 #include "nfoc/error.hpp"
-#include "nfoc/io/config.hpp"
 #include "nfoc/riccati/care.hpp"
+#include "nfoc/twr/config.hpp"
+#include "nfoc/twr/run.hpp"
 
 namespace nfoc::cli {
 
@@ -53,6 +57,20 @@ std::string OneLine(std::string text);
 nlohmann::json ToJson(const Eigen::MatrixXd& M);
 nlohmann::json ToJson(const Eigen::VectorXd& v);
 nlohmann::json ToJson(const CareSummary& s);
+/// {"double": N, "multiprecision": {"128": N, ...}, "max_bits": B}
+nlohmann::json ToJson(const PrecisionCounts& c);
+/// "updates: 98 332 in double, 117 at 128 bits, ...; highest 576 bits"
+std::string DescribePrecision(const PrecisionCounts& c);
+/// {"precision": ToJson(counts), "peak_abs_x6": V}, each only when the runs had it.
+nlohmann::json ToJson(const RunNumerics& n);
+/// One line ("updates: ...; peak |x6| = ..."), empty when the runs had neither.
+std::string DescribeNumerics(const RunNumerics& n);
+/// A fixed layout of doubles for gathering over processes, and back.
+std::vector<double> PackNumerics(const RunNumerics& n);
+/// @throws std::runtime_error on a vector PackNumerics did not make.
+RunNumerics UnpackNumerics(const std::vector<double>& w);
+/// --seed: a whole number in [0, 2^64), digits only. @throws InputError("--seed").
+std::uint64_t ParseSeed(const std::string& text);
 /// A number or null: never a NaN printed as if it were a result.
 nlohmann::json NumberOrNull(std::optional<double> v);
 

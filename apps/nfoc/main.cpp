@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "nfoc/error.hpp"
+#include "nfoc/version.hpp"
 
 namespace {
 
@@ -33,6 +34,7 @@ std::string ParseErrorMessage(const CLI::App& app, const CLI::ParseError& e, int
 int main(int argc, char** argv) {
   using namespace nfoc::cli;
   CLI::App app{"nfoc: nonlinear freezing optimal control (SDRE) of a two-wheel robot"};
+  app.set_version_flag("--version", std::string("nfoc ") + nfoc::kVersion);
   app.require_subcommand(1);
   std::vector<std::pair<CLI::App*, Command>> commands;
   auto add = [&](Command c) {
@@ -46,12 +48,15 @@ int main(int argc, char** argv) {
   add(AddReproduce(app));
   add(AddMontecarlo(app));
   add(AddBasin(app));
+  add(AddBound(app));
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);  // prints the version on stdout, exit 0
   } catch (const CLI::ParseError& e) {
     std::cerr << "nfoc: error: " << OneLine(ParseErrorMessage(app, e, argc, argv)) << "\n";
     return kExitInput;
