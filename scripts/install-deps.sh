@@ -8,10 +8,18 @@ gcc_major=${gcc_major:-12}  # Debian 12's, where g++ is still to be installed
 pkgs=(g++ cmake make pkg-config
       libeigen3-dev liblapack-dev libblas-dev libslicot-dev
       libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev libboost-dev
+      libmpfr-dev libgmp-dev
       googletest libgtest-dev libbenchmark-dev gnuplot-nox
       libopenmpi-dev openmpi-bin  # optional for the build, needed for the 2-rank basin test
+      # IPOPT for `nfoc bound`'s NLPs; SCOTCH, zlib, bzip2, xz for its MUMPS's static archives
+      coinor-libipopt-dev libscotch-dev zlib1g-dev libbz2-dev liblzma-dev
       # libgfortran.a, for the lean start's static LAPACK (CMakeLists.txt, NFOC_LEAN_START)
       "libgfortran-${gcc_major}-dev"
+      # the Python module (python/) and its tests, example and benchmark
+      python3-dev pybind11-dev python3-pybind11 python3-numpy python3-scipy python3-pytest
+      python3-matplotlib
+      # the EV3 cross build (scripts/build-ev3.sh): armel compiler, its libgfortran.a, qemu-arm
+      g++-arm-linux-gnueabi libgfortran-12-dev-armel-cross qemu-user
       "$@")
 missing=()
 for p in "${pkgs[@]}"; do
