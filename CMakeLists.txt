@@ -71,9 +71,10 @@ target_compile_options(nfoc PRIVATE ${NFOC_WARNINGS})
 # A lean start for the nfoc executable: on this project's VM a start-up pays about 40 us per page
 # fault (the loader's work included), and each shared library costs a dozen faults or more.
 # Linked as below, nfoc loads only libc and libm: its start went from 10-11 ms to about 6 ms
-# (BENCHMARKS.md), against issue 4's 30 ms for a whole LOC run. fmt and toml++ are used
-# header-only (about 3 s more compile time per file that formats), and SLICOT, LAPACK, BLAS and
-# libgfortran come from their static archives. Off: the shared libraries, as any other build.
+# (BENCHMARKS.md), against issue 4's 30 ms for a whole LOC run. fmt's compiled part is built into
+# libnfoc (src/io/fmt_impl.cpp; header-only fmt cost about 3 s per file that formats), toml++ is
+# used header-only, and SLICOT, LAPACK, BLAS and libgfortran come from their static archives.
+# Off: the shared libraries, as any other build.
 option(NFOC_LEAN_START "Link static LAPACK/BLAS/SLICOT and libstdc++, header-only fmt/toml++" ON)
 set(NFOC_NUMERIC_LIBS ${IPOPT_LINK_LIBRARIES} ${SLICOT_LIBRARY} ${LAPACK_LIBRARIES} quadmath
     ${MPFR_LIBRARY} ${GMP_LIBRARY})
@@ -118,7 +119,12 @@ if(NFOC_LEAN_START)
   endif()
   # Header-only pieces stay out of the installed interface (BUILD_INTERFACE): the public
   # headers include neither, and nothing of theirs is left to link.
-  set(NFOC_FMT $<BUILD_INTERFACE:fmt::fmt-header-only>)
+  get_target_property(NFOC_FMT_INCLUDE fmt::fmt INTERFACE_INCLUDE_DIRECTORIES)
+  add_library(nfoc_fmt_compiled_in INTERFACE)
+  target_include_directories(nfoc_fmt_compiled_in SYSTEM INTERFACE ${NFOC_FMT_INCLUDE})
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/io/fmt_impl.cpp
+                              PROPERTIES COMPILE_DEFINITIONS NFOC_FMT_IMPL=1)
+  set(NFOC_FMT $<BUILD_INTERFACE:nfoc_fmt_compiled_in>)
   # toml++'s package target selects its shared library; its headers alone are the library.
   get_target_property(NFOC_TOML_INCLUDE tomlplusplus::tomlplusplus INTERFACE_INCLUDE_DIRECTORIES)
   add_library(nfoc_toml_header_only INTERFACE)
@@ -145,10 +151,21 @@ include(cmake/install.cmake)
 
 if(NFOC_BUILD_APPS)
   file(GLOB NFOC_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/nfoc/*.cpp)
+  # The robot and controller flags that nfoc-ev3 shares, compiled once for both.
+  set(NFOC_CLI_SHARED ${CMAKE_CURRENT_SOURCE_DIR}/apps/nfoc/common.cpp
+                      ${CMAKE_CURRENT_SOURCE_DIR}/apps/nfoc/scenario_options.cpp)
+  list(REMOVE_ITEM NFOC_CLI_SOURCES ${NFOC_CLI_SHARED})
+  add_library(nfoc_cli_shared OBJECT ${NFOC_CLI_SHARED})
+  target_compile_options(nfoc_cli_shared PRIVATE ${NFOC_WARNINGS})
+  target_link_libraries(nfoc_cli_shared PUBLIC nfoc CLI11::CLI11)
+  # CLI11, nlohmann/json and Eigen are most of each command's compile time: parsed once.
+  target_precompile_headers(nfoc_cli_shared PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>
+                            <Eigen/Dense> <fmt/format.h>)
   add_executable(nfoc_cli ${NFOC_CLI_SOURCES})
   set_target_properties(nfoc_cli PROPERTIES OUTPUT_NAME nfoc)
   target_compile_options(nfoc_cli PRIVATE ${NFOC_WARNINGS})
-  target_link_libraries(nfoc_cli PRIVATE nfoc CLI11::CLI11)
+  target_link_libraries(nfoc_cli PRIVATE nfoc_cli_shared nfoc CLI11::CLI11)
+  target_precompile_headers(nfoc_cli REUSE_FROM nfoc_cli_shared)
   if(NFOC_LEAN_START)  # the rest of the lean start: libstdc++ and libgcc_s not loaded either
     target_link_options(nfoc_cli PRIVATE -static-libstdc++ -static-libgcc)
   endif()
@@ -186,12 +203,12 @@ if(NFOC_BUILD_APPS)
   else()
     message(STATUS "nfoc: no MPI; sweeps run in one process")
   endif()
-  # The brick's runtime (README, "On the EV3"): the CLI's robot and controller flags, shared by
-  # compiling their two sources in.
-  add_executable(nfoc_ev3 apps/nfoc-ev3/main.cpp apps/nfoc/common.cpp apps/nfoc/scenario_options.cpp)
+  # The brick's runtime (README, "On the EV3"): the CLI's robot and controller flags, shared.
+  add_executable(nfoc_ev3 apps/nfoc-ev3/main.cpp)
   set_target_properties(nfoc_ev3 PROPERTIES OUTPUT_NAME nfoc-ev3)
   target_compile_options(nfoc_ev3 PRIVATE ${NFOC_WARNINGS})
-  target_link_libraries(nfoc_ev3 PRIVATE nfoc CLI11::CLI11)
+  target_link_libraries(nfoc_ev3 PRIVATE nfoc_cli_shared nfoc CLI11::CLI11)
+  target_precompile_headers(nfoc_ev3 REUSE_FROM nfoc_cli_shared)
   if(NFOC_LEAN_START)
     target_link_options(nfoc_ev3 PRIVATE -static-libstdc++ -static-libgcc)
   endif()

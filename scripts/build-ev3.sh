@@ -41,7 +41,7 @@ cmp -s "$out/include/nfoc/version.hpp.new" "$out/include/nfoc/version.hpp" ||
 
 flags=(-std=c++20 -O2 -DNDEBUG -march=armv5te -mfloat-abi=soft -ffunction-sections
        -fdata-sections -Wall -Wextra -Werror -Iinclude -I"$out/include" -isystem /usr/include/eigen3
-       -isystem "$sys/include/arm-linux-gnueabi" -DTOML_HEADER_ONLY=1 -DFMT_HEADER_ONLY=1)
+       -isystem "$sys/include/arm-linux-gnueabi" -DTOML_HEADER_ONLY=1 -DNFOC_FMT_IMPL=1)
 # What nfoc-ev3 links: the robot, both controllers and their Riccati solvers, the sensors and
 # estimator, the config reader, the sysfs layer and the runtime.
 lib=(src/error.cpp src/twr/parameters.cpp src/twr/model.cpp src/model/saturation.cpp
@@ -53,7 +53,7 @@ lib=(src/error.cpp src/twr/parameters.cpp src/twr/model.cpp src/model/saturation
      src/control/discrete_sdre_controller.cpp src/twr/measured_controller.cpp
      src/twr/ev3_sensors.cpp src/twr/sensed_controller.cpp
      src/sim/simulate.cpp src/sim/run_numerics.cpp src/twr/run.cpp src/twr/scenario.cpp
-     src/twr/config.cpp src/io/text_file.cpp src/ev3/sysfs.cpp src/ev3/runtime.cpp
+     src/twr/config.cpp src/io/text_file.cpp src/io/fmt_impl.cpp src/ev3/sysfs.cpp src/ev3/runtime.cpp
      src/ev3/gain_table.cpp)
 app=(apps/nfoc-ev3/main.cpp apps/nfoc/common.cpp apps/nfoc/scenario_options.cpp)
 # test_discrete_sdre is left out: 61 s under qemu for 3 tests of a design the brick does not run.
