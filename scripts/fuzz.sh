@@ -15,10 +15,11 @@ seconds=${FUZZ_SECONDS:-60}
 timeout=${FUZZ_TIMEOUT:-10}
 targets=(${FUZZ_TARGETS:-fuzz_config fuzz_care_json fuzz_care_solver})
 
+# Line tables only: enough for a report's stack trace, for less compile time than -g.
 # -O1 without NDEBUG: Eigen's bounds and size assertions stay on, so an out-of-range access the
 # sanitizers cannot see (inside a live allocation) still aborts.
 cmake -S fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" -DNFOC_WITH_MPI=OFF -DNFOC_LEAN_START=OFF \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only" -DNFOC_WITH_MPI=OFF -DNFOC_LEAN_START=OFF \
   -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer" \
   -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
 cmake --build build-fuzz -j"$(nproc)"
