@@ -13,6 +13,7 @@
 #include "common.hpp"
 #include "nfoc/error.hpp"
 #include "nfoc/twr/basin.hpp"
+#include "nfoc/twr/sweep_json.hpp"
 #include "process_group.hpp"
 #include "scenario_options.hpp"
 
@@ -125,19 +126,11 @@ Command AddBasin(CLI::App& app) {
     for (const BasinCell& c : map.cells) fallbacks += c.fallbacks;
     const std::optional<double> paper = PaperRangeDeg(b.scenario);
     if (o->json) {
-      nlohmann::json j;
-      j["scenario"] = b.scenario.Describe();
-      j["criterion"] = b.run.criterion.Describe();
-      j["cells"] = map.size();
-      j["stable"] = map.StableCount();
-      j["dt"] = o->dt;
-      j["duration_s"] = o->duration;
+      // The summary the Python module gives too, plus this run's processes and files.
+      nlohmann::json j = BasinJson(map, numerics);
       j["processes"] = group.size();
       j["threads_per_process"] = b.parallel.threads;
       j["wall_s"] = seconds;
-      j["warm_fallbacks"] = fallbacks;
-      j.update(ToJson(numerics));
-      j["paper_range_deg"] = NumberOrNull(paper);
       j["csv"] = (std::filesystem::path(o->out) / "basin.csv").string();
       j["figure_problem"] = figure_problem;
       std::cout << j.dump(2) << "\n";

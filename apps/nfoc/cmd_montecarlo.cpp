@@ -207,8 +207,7 @@ Command AddMontecarlo(CLI::App& app) {
     }
 
     const MonteCarloResult r = Flagged([&] { return RunMonteCarlo(mc); });
-    nlohmann::json j = MonteCarloJson(mc, r);
-    j.update(ToJson(r.numerics));
+    const nlohmann::json j = MonteCarloJson(mc, r);
     if (!o->out.empty()) {
       const fs::path dir(o->out);
       WriteFileAtomically((dir / "plants.csv").string(), MonteCarloPlantsCsv(r), "--out");

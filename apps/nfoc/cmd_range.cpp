@@ -7,20 +7,10 @@
 #include "common.hpp"
 #include "nfoc/error.hpp"
 #include "nfoc/twr/range.hpp"
+#include "nfoc/twr/sweep_json.hpp"
 #include "scenario_options.hpp"
 
 namespace nfoc::cli {
-
-nlohmann::json ToJson(const RangeResult& r) {
-  nlohmann::json j;
-  j["last_stable_deg"] = NumberOrNull(r.last_stable_deg);
-  j["first_unstable_deg"] = NumberOrNull(r.first_unstable_deg);
-  j["failure_verdict"] = r.failure_verdict;
-  j["stable_above_failure_deg"] = r.stable_above_failure;
-  j["runs"] = r.probes.size();
-  j.update(ToJson(r.numerics));
-  return j;
-}
 
 Command AddRange(CLI::App& app) {
   struct Opts {
@@ -76,20 +66,7 @@ Command AddRange(CLI::App& app) {
     });
     const RangeAtStep& fin = r.final_step();
     if (o->json) {
-      nlohmann::json j = ToJson(fin.range);
-      j["dt"] = fin.dt;
-      j["scenario"] = scenario.Describe();
-      j["criterion"] = run.criterion.Describe();
-      j["resolution_deg"] = o->resolution;
-      j["duration_s"] = o->duration;
-      j["converged_in_dt"] = r.converged;
-      nlohmann::json steps = nlohmann::json::array();
-      for (const auto& s : r.steps) {
-        nlohmann::json e = ToJson(s.range);
-        e["dt"] = s.dt;
-        steps.push_back(e);
-      }
-      j["steps"] = steps;
+      const nlohmann::json j = RangeLadderJson(r, scenario, run, search);
       std::cout << j.dump(2) << "\n";
     } else {
       std::cout << fmt::format("{}; criterion: {}\n", scenario.Describe(),

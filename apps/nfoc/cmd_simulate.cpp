@@ -139,7 +139,7 @@ Command AddSimulate(CLI::App& app) {
       j["settling_band"] = "2 % of each signal's peak excursion (psi, theta - r)";
       j["final_state"] = ToJson(mt.final_state);
       if (mt.peak_abs_x6) j["peak_abs_x6"] = *mt.peak_abs_x6;
-      if (r.precision) j["precision"] = ToJson(*r.precision);
+      if (r.precision) j["precision"] = PrecisionCountsJson(*r.precision);
       std::cout << j.dump(2) << "\n";
     } else {
       auto opt = [](std::optional<double> v) {

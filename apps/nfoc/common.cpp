@@ -75,11 +75,6 @@ nlohmann::json ToJson(const Eigen::VectorXd& v) {
   return a;
 }
 
-nlohmann::json NumberOrNull(std::optional<double> v) {
-  if (v && std::isfinite(*v)) return *v;
-  return nullptr;
-}
-
 nlohmann::json ToJson(const CareSummary& s) {
   nlohmann::json j;
   j["status"] = ToString(s.status);
@@ -107,28 +102,11 @@ std::uint64_t ParseSeed(const std::string& text) {
   return v;
 }
 
-nlohmann::json ToJson(const PrecisionCounts& c) {
-  nlohmann::json j;
-  j["double"] = c.double_updates;
-  nlohmann::json mp = nlohmann::json::object();
-  for (const auto& [bits, count] : c.multiprecision) mp[std::to_string(bits)] = count;
-  j["multiprecision"] = mp;
-  j["max_bits"] = c.max_bits;
-  return j;
-}
-
 std::string DescribePrecision(const PrecisionCounts& c) {
   std::string out = fmt::format("updates: {} in double", c.double_updates);
   for (const auto& [bits, count] : c.multiprecision)
     out += fmt::format(", {} at {} bits", count, bits);
   return out + fmt::format("; highest precision {} bits", c.max_bits);
-}
-
-nlohmann::json ToJson(const RunNumerics& n) {
-  nlohmann::json j = nlohmann::json::object();
-  if (n.precision) j["precision"] = ToJson(*n.precision);
-  if (n.peak_abs_x6) j["peak_abs_x6"] = *n.peak_abs_x6;
-  return j;
 }
 
 std::string DescribeNumerics(const RunNumerics& n) {

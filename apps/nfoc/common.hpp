@@ -14,6 +14,7 @@
 #include "nfoc/riccati/care.hpp"
 #include "nfoc/twr/config.hpp"
 #include "nfoc/twr/run.hpp"
+#include "nfoc/twr/sweep_json.hpp"  // NumberOrNull, PrecisionCountsJson, RunNumericsJson
 
 namespace nfoc::cli {
 
@@ -57,12 +58,8 @@ std::string OneLine(std::string text);
 nlohmann::json ToJson(const Eigen::MatrixXd& M);
 nlohmann::json ToJson(const Eigen::VectorXd& v);
 nlohmann::json ToJson(const CareSummary& s);
-/// {"double": N, "multiprecision": {"128": N, ...}, "max_bits": B}
-nlohmann::json ToJson(const PrecisionCounts& c);
 /// "updates: 98 332 in double, 117 at 128 bits, ...; highest 576 bits"
 std::string DescribePrecision(const PrecisionCounts& c);
-/// {"precision": ToJson(counts), "peak_abs_x6": V}, each only when the runs had it.
-nlohmann::json ToJson(const RunNumerics& n);
 /// One line ("updates: ...; peak |x6| = ..."), empty when the runs had neither.
 std::string DescribeNumerics(const RunNumerics& n);
 /// A fixed layout of doubles for gathering over processes, and back.
@@ -71,8 +68,6 @@ std::vector<double> PackNumerics(const RunNumerics& n);
 RunNumerics UnpackNumerics(const std::vector<double>& w);
 /// --seed: a whole number in [0, 2^64), digits only. @throws InputError("--seed").
 std::uint64_t ParseSeed(const std::string& text);
-/// A number or null: never a NaN printed as if it were a result.
-nlohmann::json NumberOrNull(std::optional<double> v);
 
 std::string FormatMatrix(const Eigen::MatrixXd& M, int decimals, const std::string& indent = "  ");
 

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common.hpp"
+#include "nfoc/error.hpp"
 #include "nfoc/model/saturation.hpp"
 #include "nfoc/twr/basin.hpp"
 #include "nfoc/twr/model.hpp"
@@ -22,6 +23,7 @@
 #include "nfoc/twr/range.hpp"
 #include "nfoc/twr/run.hpp"
 #include "nfoc/twr/scenario.hpp"
+#include "nfoc/twr/sweep_json.hpp"
 
 namespace nfoc::python {
 namespace {
@@ -41,12 +43,9 @@ double SaturationVolts(const std::variant<double, std::string>& arg) {
   ThrowInput("saturation", fmt::format("expected 'ev3', 'maxon' or volts, got '{}'", name));
 }
 
+// The library's JSON, the CLI's exact shape, as a dict.
 py::object FromJson(const nlohmann::json& j) {
   return py::module_::import("json").attr("loads")(j.dump());
-}
-nlohmann::json NumberOrNull(std::optional<double> v) {
-  if (v && std::isfinite(*v)) return *v;
-  return nullptr;
 }
 
 TwrRunOptions RunOptions(double dt, double duration, const std::string& integrator) {
@@ -75,16 +74,6 @@ py::dict MetricsDict(const TwrMetrics& m) {
   d["final_state"] = py::cast(m.final_state);
   d["peak_abs_x6"] = opt(m.peak_abs_x6);
   return d;
-}
-
-nlohmann::json RangeJson(const RangeResult& r) {
-  nlohmann::json j;
-  j["last_stable_deg"] = NumberOrNull(r.last_stable_deg);
-  j["first_unstable_deg"] = NumberOrNull(r.first_unstable_deg);
-  j["failure_verdict"] = r.failure_verdict;
-  j["stable_above_failure_deg"] = r.stable_above_failure;
-  j["runs"] = r.probes.size();
-  return j;
 }
 
 std::unique_ptr<TwrExperiment> Build(const TwrScenario& scenario) {
@@ -275,8 +264,8 @@ stable, verdict and metrics.)doc");
   m.def(
       "range",
       [](const TwrScenario& scenario, double lo, double hi, double resolution, double scan_step,
-         double dt, double duration, unsigned threads) {
-        TwrRunOptions run = RunOptions(dt, duration, "rk4");
+         std::optional<double> dt, double min_dt, double duration, unsigned threads) {
+        TwrRunOptions run = RunOptions(dt.value_or(StepLadderOptions{}.first_dt), duration, "rk4");
         RangeSearchOptions search;
         search.lo_deg = lo;
         search.hi_deg = hi;
@@ -284,25 +273,30 @@ stable, verdict and metrics.)doc");
         search.scan_step_deg = scan_step;
         search.parallel.threads = threads;
         search.Validate();
-        RangeResult r;
+        // As the CLI: a given dt is a ladder of one rung, none halves from 1 ms down to min_dt.
+        StepLadderOptions ladder;
+        if (dt) {
+          ladder.first_dt = ladder.min_dt = *dt;
+        } else {
+          internal::RequirePositive("min_dt", min_dt);
+          ladder.min_dt = min_dt;
+        }
+        RangeLadderResult r;
         {
           py::gil_scoped_release release;
-          const unsigned workers = WorkerCount(search.parallel);
-          r = FindStabilisationLimit(MakeTwrProbe(scenario, run, workers), search);
+          r = FindStabilisationLimitOverSteps(scenario, run, search, ladder);
         }
-        nlohmann::json j = RangeJson(r);
-        j["dt"] = dt;
-        j["scenario"] = scenario.Describe();
-        j["criterion"] = run.criterion.Describe();
-        j["resolution_deg"] = resolution;
-        j["duration_s"] = duration;
-        return FromJson(j);
+        return FromJson(RangeLadderJson(r, scenario, run, search));
       },
       py::arg("scenario"), py::kw_only(), py::arg("lo") = 0.0, py::arg("hi") = 90.0,
       py::arg("resolution") = 0.01, py::arg("scan_step") = 2.5, py::arg("dt") = 1e-3,
-      py::arg("duration") = 10.0, py::arg("threads") = 0,
-      R"doc(The largest initial pitch (deg) stabilised, as `nfoc range --dt DT --json`: a dict
-with last_stable_deg, first_unstable_deg, failure_verdict, runs, ... threads=0: every core.)doc");
+      py::arg("min_dt") = StepLadderOptions{}.min_dt, py::arg("duration") = 10.0,
+      py::arg("threads") = 0,
+      R"doc(The largest initial pitch (deg) stabilised, as `nfoc range --dt DT --json` (the same
+dict: last_stable_deg, first_unstable_deg, failure_verdict, runs, the precision counts and
+peak_abs_x6 of the runs where they apply, steps, ...). dt=None: as `nfoc range --json`, the
+search repeated at halved steps from 1 ms until the answer moves by at most the resolution
+(not below min_dt). threads=0: every core.)doc");
 
   m.def(
       "basin",
@@ -329,7 +323,6 @@ with last_stable_deg, first_unstable_deg, failure_verdict, runs, ... threads=0: 
         auto st = stable.mutable_unchecked<2>();
         auto se = settle.mutable_unchecked<2>();
         auto sp = stop.mutable_unchecked<2>();
-        long fallbacks = 0;
         for (py::ssize_t r = 0; r < nr; ++r)
           for (py::ssize_t p = 0; p < np; ++p) {
             const BasinCell& c = map.cells[std::size_t(r * np + p)];  // pitch fastest
@@ -337,17 +330,8 @@ with last_stable_deg, first_unstable_deg, failure_verdict, runs, ... threads=0: 
             se(r, p) =
                 c.settle_time_s ? *c.settle_time_s : std::numeric_limits<double>::quiet_NaN();
             sp(r, p) = c.stop_time_s;
-            fallbacks += c.fallbacks;
           }
-        nlohmann::json j;
-        j["scenario"] = scenario.Describe();
-        j["criterion"] = b.run.criterion.Describe();
-        j["cells"] = map.size();
-        j["stable"] = map.StableCount();
-        j["dt"] = dt;
-        j["duration_s"] = duration;
-        j["warm_fallbacks"] = fallbacks;
-        j["paper_range_deg"] = NumberOrNull(PaperRangeDeg(scenario));
+        const nlohmann::json j = BasinJson(map, map.Numerics());
         py::dict d = FromJson(j);
         d["pitch_deg"] = py::cast(map.pitch_values);
         d["pitch_rate_deg_s"] = py::cast(map.rate_values);

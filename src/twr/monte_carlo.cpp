@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "nfoc/error.hpp"
+#include "nfoc/twr/sweep_json.hpp"
 
 namespace nfoc {
 
@@ -368,11 +369,6 @@ std::string DescribePitchSearch(const MonteCarloOptions& o) {
 
 namespace {
 
-nlohmann::json NumberOrNull(std::optional<double> v) {
-  if (v && std::isfinite(*v)) return *v;
-  return nullptr;
-}
-
 nlohmann::json ParamsJson(const RobotSpec& r) {
   nlohmann::json j = nlohmann::json::object();
   for (const auto& p : SampledParameters()) j[p.name] = r.*(p.member);
@@ -449,6 +445,7 @@ nlohmann::json MonteCarloJson(const MonteCarloOptions& o, const MonteCarloResult
   } else {
     j["max_pitch_95"] = nullptr;
   }
+  j.update(RunNumericsJson(r.numerics));
   return j;
 }
 

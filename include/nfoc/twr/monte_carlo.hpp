@@ -157,7 +157,8 @@ std::string DescribeMonteCarlo(const MonteCarloOptions& options);
 std::string DescribePitchSearch(const MonteCarloOptions& options);
 
 /// The result as JSON: success_rate, ci95 [lo, hi], runs, successes and the settings, the
-/// nominal run, the worst cases and the search. Same bytes for the same options, any threads.
+/// nominal run, the worst cases, the search and RunNumericsJson(result.numerics). Same bytes for
+/// the same options, any threads.
 nlohmann::json MonteCarloJson(const MonteCarloOptions& options, const MonteCarloResult& result);
 /// One row per plant at run.pitch_deg: index, parameters, outcome, margin, verdict.
 std::string MonteCarloPlantsCsv(const MonteCarloResult& result);

@@ -1,0 +1,46 @@
+#pragma once
+// The robot's sweeps as JSON, in the shape `nfoc range|basin --json` prints: the CLI prints it
+// and the Python module turns it into a dict, so both give the same fields from one definition.
+// Objects keep their keys sorted (nlohmann::json), so the bytes do not depend on build order.
+#include <optional>
+
+#include <nlohmann/json.hpp>
+
+#include "nfoc/control/nfoc_controller.hpp"
+#include "nfoc/experiments/range_search.hpp"
+#include "nfoc/sim/run_numerics.hpp"
+#include "nfoc/twr/basin.hpp"
+#include "nfoc/twr/range.hpp"
+#include "nfoc/twr/run.hpp"
+#include "nfoc/twr/scenario.hpp"
+
+namespace nfoc {
+
+/// A number, or null when absent or not finite: never a NaN printed as if it were a result.
+nlohmann::json NumberOrNull(std::optional<double> v);
+
+/// {"double": N, "multiprecision": {"128": N, ...}, "max_bits": B}
+nlohmann::json PrecisionCountsJson(const PrecisionCounts& c);
+
+/// {"precision": PrecisionCountsJson, "peak_abs_x6": V}, each only when the runs had it (NFOC
+/// runs count precisions; saturation-augmented plants have an x6): an object to merge into
+/// another with update().
+nlohmann::json RunNumericsJson(const RunNumerics& n);
+
+/// One range search: last_stable_deg, first_unstable_deg (null when absent), failure_verdict,
+/// stable_above_failure_deg, runs (the probes), and RunNumericsJson over the probes.
+nlohmann::json RangeResultJson(const RangeResult& r);
+
+/// The step ladder's answer, as `nfoc range --json`: RangeResultJson of the final step with its
+/// dt, scenario, criterion, resolution_deg, duration_s, converged_in_dt, and steps (each rung's
+/// RangeResultJson with its dt). @p run and @p search are what the ladder was given.
+nlohmann::json RangeLadderJson(const RangeLadderResult& r, const TwrScenario& scenario,
+                               const TwrRunOptions& run, const RangeSearchOptions& search);
+
+/// A basin map's summary, as `nfoc basin --json` without its process and file fields: scenario,
+/// criterion, cells, stable, dt, duration_s, warm_fallbacks, paper_range_deg and
+/// RunNumericsJson(@p numerics). @p numerics is the cells' total, passed in because a map
+/// gathered from several processes carries its cells' outcomes but not their counts.
+nlohmann::json BasinJson(const BasinMap& map, const RunNumerics& numerics);
+
+}  // namespace nfoc

@@ -1,0 +1,78 @@
+#include "nfoc/twr/sweep_json.hpp"
+
+#include <cmath>
+#include <string>
+
+namespace nfoc {
+
+nlohmann::json NumberOrNull(std::optional<double> v) {
+  if (v && std::isfinite(*v)) return *v;
+  return nullptr;
+}
+
+nlohmann::json PrecisionCountsJson(const PrecisionCounts& c) {
+  nlohmann::json j;
+  j["double"] = c.double_updates;
+  nlohmann::json mp = nlohmann::json::object();
+  for (const auto& [bits, count] : c.multiprecision) mp[std::to_string(bits)] = count;
+  j["multiprecision"] = mp;
+  j["max_bits"] = c.max_bits;
+  return j;
+}
+
+nlohmann::json RunNumericsJson(const RunNumerics& n) {
+  nlohmann::json j = nlohmann::json::object();
+  if (n.precision) j["precision"] = PrecisionCountsJson(*n.precision);
+  if (n.peak_abs_x6) j["peak_abs_x6"] = *n.peak_abs_x6;
+  return j;
+}
+
+nlohmann::json RangeResultJson(const RangeResult& r) {
+  nlohmann::json j;
+  j["last_stable_deg"] = NumberOrNull(r.last_stable_deg);
+  j["first_unstable_deg"] = NumberOrNull(r.first_unstable_deg);
+  j["failure_verdict"] = r.failure_verdict;
+  j["stable_above_failure_deg"] = r.stable_above_failure;
+  j["runs"] = r.probes.size();
+  j.update(RunNumericsJson(r.numerics));
+  return j;
+}
+
+nlohmann::json RangeLadderJson(const RangeLadderResult& r, const TwrScenario& scenario,
+                               const TwrRunOptions& run, const RangeSearchOptions& search) {
+  const RangeAtStep& fin = r.final_step();
+  nlohmann::json j = RangeResultJson(fin.range);
+  j["dt"] = fin.dt;
+  j["scenario"] = scenario.Describe();
+  j["criterion"] = run.criterion.Describe();
+  j["resolution_deg"] = search.resolution_deg;
+  j["duration_s"] = run.sim.duration;
+  j["converged_in_dt"] = r.converged;
+  nlohmann::json steps = nlohmann::json::array();
+  for (const auto& s : r.steps) {
+    nlohmann::json e = RangeResultJson(s.range);
+    e["dt"] = s.dt;
+    steps.push_back(e);
+  }
+  j["steps"] = steps;
+  return j;
+}
+
+nlohmann::json BasinJson(const BasinMap& map, const RunNumerics& numerics) {
+  const BasinOptions& b = map.options;
+  long fallbacks = 0;
+  for (const BasinCell& c : map.cells) fallbacks += c.fallbacks;
+  nlohmann::json j;
+  j["scenario"] = b.scenario.Describe();
+  j["criterion"] = b.run.criterion.Describe();
+  j["cells"] = map.size();
+  j["stable"] = map.StableCount();
+  j["dt"] = b.run.sim.dt;
+  j["duration_s"] = b.run.sim.duration;
+  j["warm_fallbacks"] = fallbacks;
+  j.update(RunNumericsJson(numerics));
+  j["paper_range_deg"] = NumberOrNull(PaperRangeDeg(b.scenario));
+  return j;
+}
+
+}  // namespace nfoc
