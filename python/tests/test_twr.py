@@ -1,5 +1,8 @@
 """nfoc.twr: the robot, its scenarios and sweeps, against the paper and the C++ results."""
+import json
 import math
+import os
+import subprocess
 
 import numpy as np
 import pytest
@@ -65,11 +68,73 @@ def test_saturated_scenario_keeps_the_voltage_within_the_limit():
 def test_range_is_the_cli_shape_and_near_the_paper():
     # LOC is cheap: its whole range search at a coarse resolution.
     j = twr.range(twr.Scenario("loc"), resolution=0.5, scan_step=5.0)
-    assert set(["last_stable_deg", "first_unstable_deg", "failure_verdict", "runs", "scenario",
-                "criterion"]) <= set(j)
+    assert {"last_stable_deg", "first_unstable_deg", "failure_verdict", "runs", "scenario",
+            "criterion", "dt", "resolution_deg", "duration_s", "converged_in_dt",
+            "steps"} <= set(j)
     # The paper's 65.7 deg; at dt = 1 ms and 0.5 deg resolution within a few degrees.
     assert 60.0 < j["last_stable_deg"] < 70.0
     assert j["first_unstable_deg"] - j["last_stable_deg"] <= 0.5 + 1e-9
+    # A given dt is one rung of the CLI's step ladder, the answer repeated in it.
+    assert len(j["steps"]) == 1 and j["steps"][0]["dt"] == j["dt"] == 1e-3
+    assert j["steps"][0]["last_stable_deg"] == j["last_stable_deg"]
+    assert "precision" not in j  # LOC makes no Riccati updates to count
+
+
+def test_saturated_nfoc_range_reports_its_numerics():
+    # Three runs (0, 5, 10 deg) of 1 s at 2 ms: each makes 501 updates (t = 0 included).
+    j = twr.range(twr.Scenario("nfoc", saturation="ev3"), lo=0.0, hi=10.0, scan_step=5.0,
+                  resolution=5.0, dt=2e-3, duration=1.0)
+    assert j["runs"] == 3 and j["last_stable_deg"] == 10.0 and j["first_unstable_deg"] is None
+    p = j["precision"]
+    assert p["double"] + sum(p["multiprecision"].values()) == 3 * 501
+    assert p["max_bits"] >= 53  # 53: every update certified in double
+    # x6 is the saturation's argument [V]: it winds up from 0 as the controller pushes.
+    assert 0.0 < j["peak_abs_x6"] < math.inf
+    assert j["steps"][0]["precision"] == p
+
+
+def _cli():
+    """The nfoc CLI beside the build tree's module (build/nfoc), or None when installed."""
+    exe = os.environ.get("NFOC_CLI") or os.path.join(
+        os.path.dirname(os.path.abspath(nfoc.__file__)), "..", "..", "nfoc")
+    return exe if os.path.isfile(exe) and os.access(exe, os.X_OK) else None
+
+
+def _cli_json(*args):
+    exe = _cli()
+    if exe is None:
+        pytest.skip("no nfoc CLI beside the module (installed package); NFOC_CLI names one")
+    out = subprocess.run([exe, *args, "--json"], check=True, capture_output=True, text=True)
+    return json.loads(out.stdout)
+
+
+def test_sweeps_give_the_clis_json_exactly():
+    # The same library JSON behind both, so equal dicts (floats compared exactly: the same
+    # runs on the same binary code; the results do not depend on the thread count).
+    sat = twr.Scenario("nfoc", saturation="ev3")
+    py = twr.range(sat, lo=0.0, hi=10.0, scan_step=5.0, resolution=5.0, dt=2e-3, duration=1.0)
+    assert py == _cli_json("range", "--controller", "nfoc", "--saturation", "ev3", "--lo", "0",
+                           "--hi", "10", "--scan-step", "5", "--resolution", "5", "--dt", "2e-3",
+                           "--duration", "1")
+    py = twr.montecarlo(twr.Scenario("loc", saturation="ev3"), pitch_deg=20.0, runs=8,
+                        search=False, duration=3.0)
+    assert "peak_abs_x6" in py
+    assert py == _cli_json("montecarlo", "--controller", "loc", "--saturation", "ev3", "--pitch",
+                           "20", "--runs", "8", "--no-search", "--duration", "3")
+
+
+def test_basin_summary_is_the_clis(tmp_path):
+    py = twr.basin(twr.Scenario("loc", saturation="ev3"), pitch=(-40.0, 40.0, 5),
+                   pitch_rate=(-100.0, 100.0, 3), duration=2.0)
+    cli = _cli_json("basin", "--controller", "loc", "--saturation", "ev3", "--pitch-range",
+                    "-40:40:5", "--pitch-rate-range", "-100:100:3", "--duration", "2", "--out",
+                    str(tmp_path))
+    # The CLI's own: its processes, wall time and files. The module's own: the maps.
+    cli_only = {"processes", "threads_per_process", "wall_s", "csv", "figure_problem"}
+    maps = {"pitch_deg", "pitch_rate_deg_s", "stable_map", "settle_time_s", "stop_time_s"}
+    assert "peak_abs_x6" in cli
+    assert {k: v for k, v in py.items() if k not in maps} == {
+        k: v for k, v in cli.items() if k not in cli_only}
 
 
 def test_basin_maps_and_thread_independence():
