@@ -5,6 +5,7 @@
     aug = nfoc.twr.augment(plant, 48.0)           # Section 4.3's saturation augmentation
     r = nfoc.twr.run(nfoc.twr.Scenario("nfoc"), pitch_deg=60)
     nfoc.twr.range(nfoc.twr.Scenario("loc"))      # as `nfoc range --dt 1e-3 --json`
+    nfoc.twr.range(nfoc.twr.Scenario("loc"), dt=None)  # as `nfoc range --json` (halving dt)
 
 Angles are degrees at this interface (as in the paper), SI inside the arrays.
 """

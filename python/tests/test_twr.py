@@ -116,6 +116,10 @@ def test_sweeps_give_the_clis_json_exactly():
     assert py == _cli_json("range", "--controller", "nfoc", "--saturation", "ev3", "--lo", "0",
                            "--hi", "10", "--scan-step", "5", "--resolution", "5", "--dt", "2e-3",
                            "--duration", "1")
+    # dt=None: the CLI's default, the search repeated at halved steps until it converges.
+    py = twr.range(twr.Scenario("loc"), dt=None)
+    assert len(py["steps"]) > 1
+    assert py == _cli_json("range", "--controller", "loc")
     py = twr.montecarlo(twr.Scenario("loc", saturation="ev3"), pitch_deg=20.0, runs=8,
                         search=False, duration=3.0)
     assert "peak_abs_x6" in py
@@ -165,3 +169,6 @@ def test_bad_scenario_input_names_the_field():
     with pytest.raises(nfoc.InputError) as e:
         twr.basin(twr.Scenario("loc"), pitch=(10.0, -10.0, 5))
     assert "pitch" in e.value.field
+    with pytest.raises(nfoc.InputError) as e:
+        twr.range(twr.Scenario("loc"), dt=None, min_dt=0.0)
+    assert e.value.field == "min_dt"
