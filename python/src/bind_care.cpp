@@ -71,8 +71,8 @@ CareResult Care(py::handle A_in, py::handle B_in, py::handle Q_in, py::handle R_
   CareResult out;
   if (S.size() == 0 && E.size() == 0) {
     // The common case straight to SolveCare, on a workspace and summary kept per thread for the
-    // last size solved, as a C++ caller would keep them (a fresh 5 x 2 workspace is two dozen
-    // allocations, 0.4 us: small beside the solve, but free to avoid).
+    // last size solved, as a C++ caller would keep them (a fresh workspace is two dozen
+    // allocations: small beside the solve, but free to avoid).
     thread_local std::unique_ptr<CareWorkspace> ws;
     thread_local CareSummary summary;
     if (!ws || ws->n() != n || ws->m() != m) ws = std::make_unique<CareWorkspace>(n, m);

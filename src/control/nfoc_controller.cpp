@@ -512,7 +512,7 @@ bool NfocController::Compute(const ConstVecRef& x, VecRef u) {
     return true;
   }
   // Coefficient-wise (m dot products of length n): the general product for these runtime sizes
-  // is a gemv call with a memset, about 3 % of a warm update's instructions.
+  // is a gemv call with a memset, a visible share of a warm update.
   u.noalias() = -ws_.K.lazyProduct(x);
   return true;
 }

@@ -45,10 +45,10 @@ SaturationAugmentedPlant::SaturationAugmentedPlant(const SdcPlant& base, double 
 
 void SaturationAugmentedPlant::Factorise(const ConstVecRef& x, MatRef A, MatRef B) const {
   // The base A straight into its block (no copy); then only what the assignments below leave is
-  // zeroed: x6's row of A and the base states' rows of B. Plain loops: with Eigen's block
-  // assignments and lazy product on these runtime sizes this cost 464 instructions an update on
-  // top of the robot's A(x) (callgrind), for a dozen entries. The column is summed in the
-  // product's order, then scaled.
+  // zeroed: x6's row of A and the base states' rows of B. Plain loops: Eigen's block
+  // assignments on these runtime sizes cost more than the robot's A(x) itself, for a dozen
+  // entries (BENCHMARKS.md's history in git). The column is summed in the product's order,
+  // then scaled.
   base_.Factorise(x.head(n_), A.topLeftCorner(n_, n_), Bb_);
   const double scale = sat_.PhiOverS(x(n_));
   for (Eigen::Index j = 0; j <= n_; ++j) A(n_, j) = 0.0;

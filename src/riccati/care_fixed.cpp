@@ -150,9 +150,8 @@ void FixedCareSolver<N>::SolveOperator() {
   // into a local accumulator the compiler can keep in registers (a member is stored and reloaded
   // after every column).
   Eigen::Matrix<double, kPadded, 1> acc = inverse_.col(0) * rhs_(0);
-  // Not unrolled further: fully unrolled it cut instructions but made the 6-state update 20 %
-  // slower in time (21 x 11 packets of straight-line code). Factorise's row loop, unrolled,
-  // showed no gain in time either.
+  // Not unrolled further: fully unrolled it cut instructions but timed slower (21 x 11 packets
+  // of straight-line code for 6 states); unrolling Factorise's row loop gained nothing.
   for (int j = 1; j < kUnknowns; ++j) acc.noalias() += inverse_.col(j) * rhs_(j);
   rhs_ = acc.template head<kUnknowns>();
 }
