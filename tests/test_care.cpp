@@ -16,6 +16,7 @@
 #include <numbers>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -23,8 +24,10 @@
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 
+#include "nfoc/control/lqr.hpp"
 #include "nfoc/error.hpp"
 #include "nfoc/riccati/care.hpp"
+#include "nfoc/riccati/care_general.hpp"
 #include "nfoc/riccati/care_multiprecision.hpp"
 #include "nfoc/twr/model.hpp"
 #include "nfoc/twr/parameters.hpp"
@@ -464,13 +467,104 @@ TEST_P(CareMethodTest, OverflowingGIsNonFiniteInput) {
   ExpectFailure(p, GetParam(), CareStatus::kNonFiniteInput, "overflows");
 }
 
-TEST_P(CareMethodTest, RNotPositiveDefinite) {
+// R is part of the problem's statement: one the solve cannot invert is bad input (InputError
+// naming "R"), not a numerical outcome.
+void ExpectRRefused(const Problem& p, CareMethod method, const std::string& word) {
+  try {
+    const Solved s = Solve(p, method);
+    ADD_FAILURE() << "R accepted: " << s.summary.BriefReport();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "R") << e.what();
+    EXPECT_NE(std::string(e.what()).find(word), std::string::npos)
+        << "message should say '" << word << "': " << e.what();
+  }
+}
+
+Problem TwoInputDoubleIntegrator(const MatrixXd& R) {
   Problem p = DoubleIntegrator();
   p.B = MatrixXd::Identity(2, 2);
-  p.R = (MatrixXd(2, 2) << 1, 0, 0, -1).finished();  // indefinite
-  ExpectFailure(p, GetParam(), CareStatus::kRNotPositiveDefinite, "positive definite");
-  p.R = (MatrixXd(2, 2) << 1, 0.5, 0, 1).finished();  // positive on the diagonal, not symmetric
-  ExpectFailure(p, GetParam(), CareStatus::kRNotPositiveDefinite, "not symmetric");
+  p.R = R;
+  return p;
+}
+
+TEST_P(CareMethodTest, RNotPositiveDefiniteIsRefused) {
+  ExpectRRefused(TwoInputDoubleIntegrator((MatrixXd(2, 2) << 1, 0, 0, -1).finished()), GetParam(),
+                 "positive definite");
+  // Positive on the diagonal, not symmetric.
+  ExpectRRefused(TwoInputDoubleIntegrator((MatrixXd(2, 2) << 1, 0.5, 0, 1).finished()), GetParam(),
+                 "not symmetric");
+  // Exactly singular and positive semidefinite: Cholesky meets a zero pivot.
+  ExpectRRefused(TwoInputDoubleIntegrator((MatrixXd(2, 2) << 1, 1, 1, 1).finished()), GetParam(),
+                 "positive definite");
+}
+
+TEST_P(CareMethodTest, RSingularToWorkingPrecisionIsRefused) {
+  // Singular, but Cholesky passes by one rounding (pivot 2 - fl(sqrt 2)^2 > 0): before this check
+  // it was solved, to a residual of 0.6.
+  ExpectRRefused(TwoInputDoubleIntegrator((MatrixXd(2, 2) << 2, 2, 2, 2).finished()), GetParam(),
+                 "singular to working precision");
+  // Positive definite in exact arithmetic, eigenvalues 2^-52 and 2 - 2^-52: rcond 1.1e-16 is
+  // below 2 eps = 4.4e-16, so R^-1 has no correct digit.
+  const double c = 1.0 - std::ldexp(1.0, -52);
+  ExpectRRefused(TwoInputDoubleIntegrator((MatrixXd(2, 2) << 1, c, c, 1).finished()), GetParam(),
+                 "singular to working precision");
+}
+
+TEST_P(CareMethodTest, IllConditionedButInvertibleRIsNotRefused) {
+  // The other side of the threshold. rcond 5e-9 (eigenvalues 1e-8 and 2): solved, to the
+  // default tolerance 1e-8 (measured residuals 1e-9 by both methods).
+  double c = 1.0 - 1e-8;
+  Problem p = TwoInputDoubleIntegrator((MatrixXd(2, 2) << 1, c, c, 1).finished());
+  const Solved s = Solve(p, GetParam());
+  EXPECT_EQ(s.summary.status, CareStatus::kSuccess) << s.summary.BriefReport();
+  // rcond 5e-13 leaves R^-1 three or four correct digits: not bad input, but the residual comes
+  // out near kappa(R) eps (measured 1e-7), so the status may say kInaccurate. Either way it is a
+  // status, not a refusal.
+  c = 1.0 - 1e-12;
+  p = TwoInputDoubleIntegrator((MatrixXd(2, 2) << 1, c, c, 1).finished());
+  const Solved near = Solve(p, GetParam());
+  EXPECT_TRUE(near.summary.status == CareStatus::kSuccess ||
+              near.summary.status == CareStatus::kInaccurate)
+      << near.summary.BriefReport();
+}
+
+TEST_P(CareMethodTest, BadlyScaledDiagonalRIsNotRefused) {
+  // A diagonal R with entries 17 decades apart has rcond 1e-17, but it is only a change of input
+  // units (B -> B R^-1/2): the check is on R scaled to a unit diagonal, whose rcond is 1.
+  const Problem p = TwoInputDoubleIntegrator((MatrixXd(2, 2) << 1, 0, 0, 1e-17).finished());
+  const Solved s = Solve(p, GetParam());
+  if (GetParam() == CareMethod::kHamiltonianSchur) {
+    // Scaling the inputs leaves the problem perfectly conditioned, so the hand-solvable cases'
+    // bound (45 eps) applies.
+    ExpectStabilisingSolution(p, s, kHandResidualTol, "diag(1, 1e-17)");
+  } else {
+    // SB02OD works on the pencil with R itself, unscaled, and may fail here; that is a status.
+    std::printf("[ measured ] R = diag(1, 1e-17) (%s): %s\n", ToString(GetParam()),
+                s.summary.BriefReport().c_str());
+    EXPECT_NE(s.summary.status, CareStatus::kNotSolved);
+  }
+}
+
+TEST(CareR, EveryEntryPointRefusesASingularR) {
+  const MatrixXd R = (MatrixXd(2, 2) << 2, 2, 2, 2).finished();
+  const Problem p = TwoInputDoubleIntegrator(R);
+  auto expect_r = [](auto&& solve, const char* where) {
+    try {
+      solve();
+      ADD_FAILURE() << where << ": R accepted";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.field(), "R") << where << ": " << e.what();
+    }
+  };
+  expect_r([&] { RequireInvertibleR(R); }, "RequireInvertibleR");
+  expect_r([&] { Lqr(p.A, p.B, p.Q, p.R); }, "Lqr");
+  const MatrixXd S = 0.1 * MatrixXd::Ones(2, 2), none(0, 0);
+  expect_r([&] { SolveGeneralCare(p.A, p.B, p.Q, p.R, none, none); }, "SolveGeneralCare");
+  expect_r([&] { SolveGeneralCare(p.A, p.B, p.Q, p.R, S, MatrixXd::Identity(2, 2)); },
+           "SolveGeneralCare with S and E");
+  // What the check accepts, the solver solves: the same R with the coupling broken.
+  EXPECT_NO_THROW(RequireInvertibleR((MatrixXd(2, 2) << 2, 1, 1, 2).finished()));
+  EXPECT_NO_THROW(RequireInvertibleR((MatrixXd(2, 2) << 1, 0, 0, 1e-17).finished()));
 }
 
 TEST_P(CareMethodTest, QNotSymmetric) {
@@ -529,6 +623,42 @@ TEST_P(CareMethodTest, InaccurateWhenResidualToleranceIsBelowRounding) {
   CareOptions options;
   options.residual_tolerance = 1e-20;
   ExpectFailure(Carex23(1e7), GetParam(), CareStatus::kInaccurate, "relative residual", options);
+}
+
+// A failed solve reports no closed loop: not a fresh vector's uninitialised memory, not the last
+// solve's eigenvalues (the reusing overload keeps the summary), not a subspace the backend found
+// before it gave up. Each failure follows a success on the same workspace and summary.
+TEST_P(CareMethodTest, FailedSolveReportsNoClosedLoop) {
+  Problem unstabilisable = DoubleIntegrator();
+  unstabilisable.A = (MatrixXd(2, 2) << 1, 0, 0, -1).finished();
+  unstabilisable.B = (MatrixXd(2, 1) << 0, 1).finished();  // the mode at +1 is not reached
+  Problem oscillator;  // Hamiltonian eigenvalues on the imaginary axis (see above)
+  oscillator.A = (MatrixXd(2, 2) << 0, 1, -1, 0).finished();
+  oscillator.B = (MatrixXd(2, 1) << 0, 1).finished();
+  oscillator.Q = MatrixXd::Zero(2, 2);
+  oscillator.R = MatrixXd::Identity(1, 1);
+  Problem non_finite = DoubleIntegrator();
+  non_finite.A(0, 0) = std::numeric_limits<double>::quiet_NaN();
+  const Problem good = DoubleIntegrator();
+  CareOptions options;
+  options.method = GetParam();
+  for (const auto& [name, bad] :
+       {std::pair{"unstabilisable", unstabilisable}, std::pair{"imaginary axis", oscillator},
+        std::pair{"non-finite", non_finite}}) {
+    CareWorkspace ws(2, 1);
+    CareSummary summary;
+    SolveCare(good.A, good.B, good.Q, good.R, options, ws, summary);
+    ASSERT_TRUE(summary.IsUsable()) << summary.BriefReport();
+    ASSERT_TRUE(summary.closed_loop_eigenvalues.allFinite());
+    SolveCare(bad.A, bad.B, bad.Q, bad.R, options, ws, summary);
+    EXPECT_FALSE(summary.IsUsable()) << name;
+    ASSERT_EQ(summary.closed_loop_eigenvalues.size(), 2) << name;
+    for (Eigen::Index i = 0; i < 2; ++i)
+      EXPECT_TRUE(std::isnan(summary.closed_loop_eigenvalues(i).real()) &&
+                  std::isnan(summary.closed_loop_eigenvalues(i).imag()))
+          << name << ": eigenvalue " << i << " = " << summary.closed_loop_eigenvalues(i);
+    EXPECT_TRUE(std::isnan(summary.spectral_abscissa)) << name << ": " << summary.spectral_abscissa;
+  }
 }
 
 // --- Options and sizes ------------------------------------------------------------------------

@@ -6,11 +6,11 @@
 #include <vector>
 
 #include <fmt/format.h>
-#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <nlohmann/json.hpp>
 
 #include "nfoc/error.hpp"
+#include "nfoc/riccati/care.hpp"
 #include "text_file.hpp"
 
 namespace nfoc {
@@ -165,12 +165,8 @@ CareProblem ParseCareProblem(const std::string& text, const std::string& origin)
   if (q_eig.minCoeff() < -1e-12 * std::max(1.0, q_eig.cwiseAbs().maxCoeff()))
     throw InputError(
         "Q", fmt::format("must be positive semidefinite, has eigenvalue {:.6g}", q_eig.minCoeff()));
-  // Cholesky, as the solver does, so "accepted here" and "accepted there" agree.
-  if (Eigen::LLT<Eigen::MatrixXd> llt(0.5 * (p.R + p.R.transpose()));
-      llt.info() != Eigen::Success || !(llt.matrixLLT().diagonal().minCoeff() > 0.0))
-    throw InputError(
-        "R", fmt::format("must be positive definite, has eigenvalue {:.6g}",
-                         Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(p.R).eigenvalues()(0)));
+  // The solver's own check, so "accepted here" and "accepted there" agree.
+  RequireInvertibleR(p.R);
   return p;
 }
 

@@ -1,6 +1,8 @@
 #include "nfoc/riccati/care.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <complex>
 #include <limits>
 
 #include <fmt/format.h>
@@ -105,6 +107,7 @@ CareWorkspace::CareWorkspace(Eigen::Index n, Eigen::Index m)
       Qs(n, n),
       Rinv_Bt(m, n),
       Rchol(m, m),
+      Rmm(m, m),
       nn1(n, n),
       nn2(n, n),
       nn3(n, n),
@@ -171,7 +174,60 @@ void Diagnose(const Eigen::Ref<const Eigen::MatrixXd>& A,
   }
 }
 
+// The one check of R for every CARE entry point (SolveCare, and through it SolveGeneralCare, Lqr
+// and NfocController's cold solves; RequireInvertibleR for parsers). R is part of the problem's
+// statement: one the solve cannot invert is bad input, whatever A, B and Q are. Allocation-free: @p
+// llt factors R in place and
+// @p scratch is m x m.
+void RequireUsableR(const Eigen::Ref<const Eigen::MatrixXd>& R,
+                    const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>>& llt, Eigen::MatrixXd& scratch) {
+  if (!internal::IsSymmetric(R)) throw InputError("R", "is not symmetric (to 1e-12 relative)");
+  if (llt.info() != Eigen::Success || !(llt.matrixLLT().diagonal().minCoeff() > 0.0))
+    throw InputError("R", "is not positive definite (its Cholesky factorisation fails)");
+  // Singular to working precision. G = B R^-1 B' and K = R^-1 B' P use R only through its
+  // Cholesky factor, whose error in R^-1 B' is governed by the condition number of R scaled to a
+  // unit diagonal, S = D^-1/2 R D^-1/2 with D = diag(R), not by R's own (van der Sluis; Demmel
+  // 1989): a diagonal R = diag(1, 1e-17) is only a change of input units and is inverted exactly.
+  // When S's reciprocal condition number is below m eps the bound m kappa(S) eps exceeds one: R^-1
+  // has no correct digit, and whatever P came out would solve some other problem. (R = [[2, 2], [2,
+  // 2]] passes Cholesky by one rounding, with rcond(S) about 1e-17.)
+  const Eigen::Index m = R.rows();
+  if (m == 1) return;  // S = 1: a positive scalar is perfectly conditioned, however small
+  // S^-1 = D^1/2 R^-1 D^1/2, column by column into the scratch. Square roots taken one by one:
+  // d(i) d(j) under- or overflows for R = 1e-320 or 1e200.
+  const auto sqrt_d = R.diagonal().array().sqrt();
+  scratch.setZero();
+  for (Eigen::Index i = 0; i < m; ++i) scratch(i, i) = sqrt_d(i);
+  llt.solveInPlace(scratch);
+  double norm_s = 0.0, norm_s_inv = 0.0;  // 1-norms: largest absolute column sum
+  for (Eigen::Index j = 0; j < m; ++j) {
+    double col_s = 0.0, col_inv = 0.0;
+    for (Eigen::Index i = 0; i < m; ++i) {
+      col_s += std::abs(R(i, j)) / sqrt_d(i) / sqrt_d(j);
+      col_inv += std::abs(scratch(i, j)) * sqrt_d(i);
+    }
+    norm_s = std::max(norm_s, col_s);
+    norm_s_inv = std::max(norm_s_inv, col_inv);
+  }
+  const double rcond = 1.0 / (norm_s * norm_s_inv);
+  const double floor = static_cast<double>(m) * std::numeric_limits<double>::epsilon();
+  if (!(rcond >= floor))
+    throw InputError("R", fmt::format("is singular to working precision: reciprocal condition "
+                                      "number {:.1e} (scaled to a unit diagonal), below m eps = "
+                                      "{:.1e}",
+                                      rcond, floor));
+}
+
 }  // namespace
+
+void RequireInvertibleR(const Eigen::Ref<const Eigen::MatrixXd>& R) {
+  if (R.rows() != R.cols())
+    throw InputError("R", fmt::format("must be square, got {}x{}", R.rows(), R.cols()));
+  if (!R.allFinite()) throw InputError("R", "contains NaN or Inf");
+  Eigen::MatrixXd factor = R, scratch(R.rows(), R.cols());
+  const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(factor);
+  RequireUsableR(R, llt, scratch);
+}
 
 CareSummary SolveCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
                       const Eigen::Ref<const Eigen::MatrixXd>& B,
@@ -206,8 +262,12 @@ void SolveCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
   summary.message.clear();
   summary.relative_residual = -1.0;
   summary.rcond = -1.0;
+  // NaN until a backend forms a P: a failed solve must not report what the storage held before
+  // (a fresh vector's uninitialised memory, or the last solve's closed loop).
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   summary.closed_loop_eigenvalues.resize(n);
-  summary.spectral_abscissa = 0.0;
+  summary.closed_loop_eigenvalues.setConstant(std::complex<double>(kNaN, kNaN));
+  summary.spectral_abscissa = kNaN;
   summary.refinement_steps_done = 0;
 
   if (!A.allFinite() || !B.allFinite() || !Q.allFinite() || !R.allFinite()) {
@@ -215,20 +275,11 @@ void SolveCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
     summary.message = "A, B, Q or R contains NaN or Inf";
     return;
   }
-  if (!internal::IsSymmetric(R)) {
-    summary.status = CareStatus::kRNotPositiveDefinite;
-    summary.message = "R is not symmetric";
-    return;
-  }
+  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(ws.Rchol = R);
+  RequireUsableR(R, llt, ws.Rmm);
   if (!internal::IsSymmetric(Q)) {
     summary.status = CareStatus::kQNotSymmetric;
     summary.message = "Q is not symmetric";
-    return;
-  }
-  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(ws.Rchol = R);
-  if (llt.info() != Eigen::Success || !(ws.Rchol.diagonal().minCoeff() > 0.0)) {
-    summary.status = CareStatus::kRNotPositiveDefinite;
-    summary.message = "R is not positive definite (Cholesky factorisation failed)";
     return;
   }
   ws.Rinv_Bt = B.transpose();
@@ -248,6 +299,8 @@ void SolveCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
     internal::SolveCareSlicot(A, B, Q, R, ws, summary);
   }
   if (summary.status != CareStatus::kSuccess) {
+    // A backend that stopped part-way may have written eigenvalues of a subspace that gives no P.
+    summary.closed_loop_eigenvalues.setConstant(std::complex<double>(kNaN, kNaN));
     Diagnose(A, B, summary);
     return;
   }

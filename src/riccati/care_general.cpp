@@ -44,7 +44,7 @@ GeneralCareResult SolveGeneralCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
   Eigen::MatrixXd Ar = A, Br = B, Qr = Q, RinvSt;  // RinvSt = R^-1 S'
   if (has_S) {
     Eigen::LLT<Eigen::MatrixXd> llt(R);
-    // An R that is not PD is left to SolveCare, which reports it with its own status.
+    // An R that cannot be inverted is left to SolveCare, whose one check of R refuses it.
     if (llt.info() == Eigen::Success && R.allFinite() && B.allFinite()) {
       RinvSt = llt.solve(S.transpose());
       Ar.noalias() -= B * RinvSt;

@@ -15,7 +15,8 @@ struct LqrResult {
 };
 
 /// u = -K x minimising 1/2 int x'Qx + u'Ru dt for x' = Ax + Bu.
-/// @throws InputError for wrong sizes; a numerical failure is summary.status.
+/// @throws InputError for wrong sizes or an R that SolveCare refuses; a numerical failure is
+/// summary.status.
 LqrResult Lqr(const Eigen::Ref<const Eigen::MatrixXd>& A,
               const Eigen::Ref<const Eigen::MatrixXd>& B,
               const Eigen::Ref<const Eigen::MatrixXd>& Q,

@@ -4,7 +4,8 @@
 // solved for its stabilising solution P (A - B K Hurwitz, K = R^-1 B' P).
 //
 // Shape after Ceres: Options in, Summary out, the status says why it stopped; a numerical failure
-// is a status, never an exception. Bad dimensions are programmer errors and throw InputError.
+// is a status, never an exception. Bad dimensions, and an R that cannot be inverted, are bad
+// input and throw InputError.
 #include <string>
 
 #include <Eigen/Core>
@@ -12,10 +13,12 @@
 namespace nfoc {
 
 enum class CareStatus {
-  kSuccess,                   ///< P is the stabilising solution, residual within tolerance
-  kNotSolved,                 ///< the summary was never filled in
-  kNonFiniteInput,            ///< A, B, Q or R holds NaN or Inf
-  kRNotPositiveDefinite,      ///< R is not symmetric positive definite
+  kSuccess,         ///< P is the stabilising solution, residual within tolerance
+  kNotSolved,       ///< the summary was never filled in
+  kNonFiniteInput,  ///< A, B, Q or R holds NaN or Inf
+  /// R is not symmetric positive definite (MultiprecisionCareSolver, the DARE-based designs;
+  /// SolveCare throws InputError("R") instead).
+  kRNotPositiveDefinite,
   kQNotSymmetric,             ///< Q is not symmetric (to 1e-12 relative)
   kNotStabilisable,           ///< (A, B) has an uncontrollable mode with Re >= 0 (PBH test)
   kImaginaryAxisEigenvalues,  ///< the Hamiltonian has eigenvalues on/too near the imaginary axis
@@ -77,8 +80,10 @@ struct CareSummary {
   double relative_residual = -1.0;
   /// Reciprocal condition number of U11 (Hamiltonian) or SLICOT's RCOND.
   double rcond = -1.0;
-  /// Eigenvalues of A - B K (from the stable invariant subspace). NaN when not computed (the warm
-  /// path, whose closed loop is certified Hurwitz by a Lyapunov function instead).
+  /// Eigenvalues of A - B K (from the stable invariant subspace). NaN when not computed: the warm
+  /// path (its closed loop is certified Hurwitz by a Lyapunov function instead), and every failed
+  /// solve that formed no P (any status but kSuccess and kInaccurate, whose values are those of the
+  /// rejected P).
   Eigen::VectorXcd closed_loop_eigenvalues;
   /// Largest real part of those: negative when the closed loop is stable; NaN when not computed.
   double spectral_abscissa = 0.0;
@@ -107,7 +112,7 @@ struct CareWorkspace {
   Eigen::MatrixXd K;  ///< R^-1 B' P (m x n)
 
   // Scratch.
-  Eigen::MatrixXd G, H, U, As, Gs, Qs, Rinv_Bt, Rchol, nn1, nn2, nn3, nn4, mn;
+  Eigen::MatrixXd G, H, U, As, Gs, Qs, Rinv_Bt, Rchol, Rmm, nn1, nn2, nn3, nn4, mn;
   Eigen::VectorXd wr, wi, work, scale;
   Eigen::VectorXi bwork, ipiv;
   Eigen::VectorXcd eig;
@@ -115,8 +120,10 @@ struct CareWorkspace {
 
 /// Solves the CARE into ws.P and ws.K.
 /// @param A n x n, @param B n x m, @param Q n x n symmetric PSD, @param R m x m symmetric PD.
-/// @throws InputError only for wrong sizes (a programming error); every numerical problem,
-///         including non-finite entries, is a status in the summary.
+/// @throws InputError for wrong sizes, and InputError("R") for a finite R that is not symmetric,
+///         not positive definite, or singular to working precision (reciprocal condition number,
+///         scaled to a unit diagonal, below m eps): the problem is then not well posed. Every
+///         other problem, including non-finite entries, is a status in the summary.
 CareSummary SolveCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
                       const Eigen::Ref<const Eigen::MatrixXd>& B,
                       const Eigen::Ref<const Eigen::MatrixXd>& Q,
@@ -133,6 +140,13 @@ void SolveCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
                const Eigen::Ref<const Eigen::MatrixXd>& Q,
                const Eigen::Ref<const Eigen::MatrixXd>& R, const CareOptions& options,
                CareWorkspace& ws, CareSummary& summary);
+
+/// The check SolveCare makes of a finite R, for callers that refuse bad input before solving
+/// (a parser, a binding): R must be symmetric (to 1e-12 relative), positive definite, and not
+/// singular to working precision (reciprocal 1-norm condition number of R scaled to a unit
+/// diagonal at least m eps). @throws InputError("R", why) otherwise, and for a non-square or
+/// non-finite R.
+void RequireInvertibleR(const Eigen::Ref<const Eigen::MatrixXd>& R);
 
 /// Relative residual as defined in CareSummary, for any candidate P.
 double CareRelativeResidual(const Eigen::Ref<const Eigen::MatrixXd>& A,

@@ -29,8 +29,10 @@ struct GeneralCareResult {
 /// @param S n x m cross weight, or an empty (0 x 0) matrix for S = 0,
 /// @param E n x n invertible, or an empty matrix for E = I.
 /// @throws InputError naming the argument for wrong sizes or a singular E (reciprocal condition
-/// number below 1e-14: a descriptor system with algebraic equations, which this does not solve).
-/// Every numerical failure, including non-finite entries, is a status in the summary.
+/// number below 1e-14: a descriptor system with algebraic equations, which this does not solve),
+/// and InputError("R") for an R that SolveCare refuses (not symmetric positive definite, or
+/// singular to working precision). Every numerical failure, including non-finite entries, is a
+/// status in the summary.
 GeneralCareResult SolveGeneralCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
                                    const Eigen::Ref<const Eigen::MatrixXd>& B,
                                    const Eigen::Ref<const Eigen::MatrixXd>& Q,
