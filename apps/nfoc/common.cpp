@@ -88,9 +88,12 @@ nlohmann::json ToJson(const CareSummary& s) {
   j["residual"] =
       NumberOrNull(s.relative_residual >= 0 ? std::optional(s.relative_residual) : std::nullopt);
   j["rcond"] = NumberOrNull(s.rcond >= 0 ? std::optional(s.rcond) : std::nullopt);
-  nlohmann::json eig = nlohmann::json::array();  // empty when not computed (the warm path)
-  for (Eigen::Index i = 0;
-       i < s.closed_loop_eigenvalues.size() && s.closed_loop_eigenvalues.allFinite(); ++i)
+  // null without a solution, as P and K are: even a rejected P's eigenvalues (kInaccurate) would
+  // describe a closed loop the output does not give. Empty when not computed (the warm path).
+  nlohmann::json eig = s.IsUsable() ? nlohmann::json::array() : nlohmann::json(nullptr);
+  for (Eigen::Index i = 0; s.IsUsable() && i < s.closed_loop_eigenvalues.size() &&
+                           s.closed_loop_eigenvalues.allFinite();
+       ++i)
     eig.push_back({s.closed_loop_eigenvalues(i).real(), s.closed_loop_eigenvalues(i).imag()});
   j["closed_loop_eigenvalues"] = eig;
   return j;

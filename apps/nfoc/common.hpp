@@ -56,6 +56,8 @@ std::string OneLine(std::string text);
 
 nlohmann::json ToJson(const Eigen::MatrixXd& M);
 nlohmann::json ToJson(const Eigen::VectorXd& v);
+/// status, method, message, residual, rcond and closed_loop_eigenvalues ([re, im] pairs; null
+/// unless the solve succeeded, empty when not computed).
 nlohmann::json ToJson(const CareSummary& s);
 /// {"double": N, "multiprecision": {"128": N, ...}, "max_bits": B}
 nlohmann::json ToJson(const PrecisionCounts& c);
