@@ -30,6 +30,23 @@ TEST(RangeSearch, FindsAnAnalyticBoundaryToTheResolution) {
   }
 }
 
+TEST(RangeSearch, NoProbeLiesPastHi) {
+  // lo + i res rounds past hi for these (0.3 + 1347 x 0.1 = 135.00000000000003): a probe there
+  // would be a start outside the stability criterion, which RunTwr refuses.
+  for (const double res : {0.1, 0.05}) {
+    RangeSearchOptions o;
+    o.lo_deg = 0.3;
+    o.hi_deg = 135.0;
+    o.resolution_deg = res;
+    o.scan_step_deg = 15.0;
+    const RangeResult r = FindStabilisationLimit(Threshold(1e9), o);  // every probe stable
+    ASSERT_TRUE(r.last_stable_deg) << res;
+    EXPECT_EQ(*r.last_stable_deg, 135.0) << res;
+    ASSERT_FALSE(r.probes.empty());
+    for (const RangeProbe& p : r.probes) EXPECT_LE(p.pitch_deg, 135.0) << res;
+  }
+}
+
 TEST(RangeSearch, TheResultTotalsItsProbesNumerics) {
   // Each probe reports one double update, one at 128 bits above 40 deg, and |x6| = its pitch:
   // the totals are then the probe count, the count above 40 deg, and the largest pitch probed.

@@ -82,7 +82,7 @@ Command AddBasin(CLI::App& app) {
     b.run.sim.dt = o->dt;
     b.run.sim.duration = o->duration;
     o->sampling.Apply(o->scenario, b.scenario, b.run.sim);
-    b.Validate();
+    AsFlag("pitch-range", "--pitch-range", [&] { b.Validate(); });
     // An unwritable --out is found before the sweep, not after it.
     if (std::error_code ec; !std::filesystem::create_directories(o->out, ec) && ec)
       throw InputError("--out", fmt::format("cannot create '{}': {}", o->out, ec.message()));

@@ -18,6 +18,7 @@
 #include "nfoc/io/gnuplot.hpp"
 #include "nfoc/model/saturation.hpp"
 #include "nfoc/twr/controllability_figures.hpp"
+#include "nfoc/twr/run.hpp"
 #include "nfoc/twr/scenario.hpp"
 #include "scenario_options.hpp"
 
@@ -154,6 +155,7 @@ Command AddCtrb(CLI::App& app) {
     });
     const double run_dt = o->dt.value_or(augmented ? 1e-4 : 1e-3);
     if (o->trajectory_pitch) {
+      StabilityCriterion{}.RequireInitialPitch(*o->trajectory_pitch, "--trajectory-pitch");
       SimulationOptions sim;
       sim.dt = run_dt;
       sim.duration = o->duration;

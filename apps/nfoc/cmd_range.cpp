@@ -59,7 +59,12 @@ Command AddRange(CLI::App& app) {
     search.scan_step_deg = o->scan_step;
     search.parallel.threads = o->threads;
     search.parallel.progress_label = "range";
-    search.Validate();
+    // The library names lo and hi; a search outside the criterion's pitch range is refused
+    // before any run.
+    const auto flagged = [](auto&& f) {
+      return AsFlag("lo", "--lo", [&] { return AsFlag("hi", "--hi", f); });
+    };
+    flagged([&] { search.Validate(); });
     StepLadderOptions ladder;
     if (o->dt != 0.0) {
       internal::RequirePositive("--dt", o->dt);
@@ -71,8 +76,9 @@ Command AddRange(CLI::App& app) {
     run.sim.dt = ladder.first_dt;
     o->sampling.Apply(o->scenario, scenario, run.sim);
     // Every rung's dt must divide the period too (checked again per rung).
-    const RangeLadderResult r = AsFlag("control_period", "--period", [&] {
-      return FindStabilisationLimitOverSteps(scenario, run, search, ladder);
+    const RangeLadderResult r = flagged([&] {
+      return AsFlag("control_period", "--period",
+                    [&] { return FindStabilisationLimitOverSteps(scenario, run, search, ladder); });
     });
     const RangeAtStep& fin = r.final_step();
     if (o->json) {

@@ -68,7 +68,7 @@ Command AddSimulate(CLI::App& app) {
       throw InputError("--integrator",
                        fmt::format("unknown '{}', expected rk4 or adaptive", o->integrator));
     o->sampling.Apply(o->scenario, scenario, run.sim, o->reference_deg);
-    internal::RequireFinite("--pitch", o->pitch_deg);
+    run.criterion.RequireInitialPitch(o->pitch_deg, "--pitch");
     internal::RequireFinite("--reference", o->reference_deg);
 
     CareSummary design;

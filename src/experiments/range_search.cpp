@@ -32,7 +32,9 @@ RangeResult Search(const StabilityProbe& probe, const RangeSearchOptions& o) {
   const double res = o.resolution_deg;
   const auto grid_max = static_cast<long>(std::floor((o.hi_deg - o.lo_deg) / res + 1e-9));
   const auto scan_stride = std::max(1L, std::lround(o.scan_step_deg / res));
-  auto at = [&](long i) { return o.lo_deg + static_cast<double>(i) * res; };
+  // lo + i res can round an ulp past hi (lo 0.3, res 0.1, hi 135): the grid ends at hi, which the
+  // caller may have chosen as the last start its probe accepts.
+  auto at = [&](long i) { return std::min(o.hi_deg, o.lo_deg + static_cast<double>(i) * res); };
 
   long good = 0, bad = 0;
   std::string bad_verdict;

@@ -25,12 +25,13 @@ void BasinOptions::Validate() const {
   if (pitch_deg.spacing != GridAxis::Spacing::kLinear ||
       pitch_rate_deg_s.spacing != GridAxis::Spacing::kLinear)
     throw InputError("pitch-range", "basin grids are linear");
-  if (pitch_deg.lo < -180.0 || pitch_deg.hi > 180.0)
-    throw InputError("pitch-range", "must lie within [-180, 180] deg");
   if (pitch_deg.count * pitch_rate_deg_s.count > 4000000)
     throw InputError("pitch-range", "the grid may have at most 4e6 cells");
   run.sim.Validate();
   run.criterion.Validate();
+  // Every grid pitch is a run's start (the axis is linear, so its ends bound it).
+  run.criterion.RequireInitialPitch(pitch_deg.lo, "pitch-range");
+  run.criterion.RequireInitialPitch(pitch_deg.hi, "pitch-range");
 }
 
 double BasinMap::PitchDeg(std::size_t cell) const {

@@ -114,17 +114,18 @@ void MonteCarloOptions::Validate() const {
   if (runs > 10000000) throw InputError("runs", "must be at most 1e7");
   spread.Validate();
   measurement.Validate();
-  internal::RequireFinite("pitch", run.pitch_deg);
   run.sim.Validate();
   run.criterion.Validate();
+  run.criterion.RequireInitialPitch(run.pitch_deg);
   if (run.sim.integrator != Integrator::kRk4)
     throw InputError("integrator", "the Monte Carlo runs use the fixed-step loop (rk4)");
   if (!(required_fraction > 0.0 && required_fraction <= 1.0))
     throw InputError("required_fraction",
                      fmt::format("must be in (0, 1], got {}", required_fraction));
   if (search.enabled) {
-    internal::RequireFinite("lo", search.lo_deg);
-    internal::RequireFinite("hi", search.hi_deg);
+    // Every pitch searched is a run's start.
+    run.criterion.RequireInitialPitch(search.lo_deg, "lo");
+    run.criterion.RequireInitialPitch(search.hi_deg, "hi");
     if (!(search.hi_deg > search.lo_deg))
       throw InputError("hi",
                        fmt::format("must exceed lo ({} <= {})", search.hi_deg, search.lo_deg));
@@ -249,7 +250,9 @@ void Search(const MonteCarloOptions& o, const Population& pop, const PitchLevel&
   const double res = s.resolution_deg;
   const auto grid_max = static_cast<long>(std::floor((s.hi_deg - s.lo_deg) / res + 1e-9));
   const auto stride = std::max(1L, std::lround(s.scan_step_deg / res));
-  auto at = [&](long i) { return s.lo_deg + static_cast<double>(i) * res; };
+  // lo + i res can round an ulp past hi (lo 0.3, res 0.1, hi 135): the grid ends at hi, whose
+  // runs the criterion accepts.
+  auto at = [&](long i) { return std::min(s.hi_deg, s.lo_deg + static_cast<double>(i) * res); };
   std::map<long, PitchLevel> seen;
   auto level = [&](long i) -> const PitchLevel& {
     auto it = seen.find(i);

@@ -38,6 +38,11 @@ RangeLadderResult FindStabilisationLimitOverSteps(const TwrScenario& scenario,
                                                   const StepLadderOptions& ladder) {
   internal::RequirePositive("dt", ladder.first_dt);
   internal::RequirePositive("min_dt", ladder.min_dt);
+  options.Validate();
+  run.criterion.Validate();
+  // Every pitch searched is a run's start.
+  run.criterion.RequireInitialPitch(options.lo_deg, "lo");
+  run.criterion.RequireInitialPitch(options.hi_deg, "hi");
   RangeLadderResult out;
   const unsigned workers = WorkerCount(options.parallel);
   for (double dt = ladder.first_dt; dt >= ladder.min_dt * (1 - 1e-12); dt /= 2) {

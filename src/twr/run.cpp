@@ -23,6 +23,13 @@ std::string StabilityCriterion::Describe() const {
       max_pitch_deg, final_pitch_deg, final_pitch_rate_deg_s);
 }
 
+void StabilityCriterion::RequireInitialPitch(double pitch_deg, const std::string& field) const {
+  if (!(std::abs(pitch_deg) <= max_pitch_deg))
+    throw InputError(field, fmt::format("initial pitch must be finite and within the stability "
+                                        "criterion's +-{:g} deg, got {:g}",
+                                        max_pitch_deg, pitch_deg));
+}
+
 namespace {
 
 constexpr double kSettlingBand = 0.02;  // of the peak; TwrMetrics says why
@@ -61,7 +68,7 @@ std::optional<double> SettlingTime(const Time& t, const SimulationSummary& s, st
 
 TwrRunResult RunTwr(const SdcPlant& plant, Controller& controller, const TwrRunOptions& options) {
   options.criterion.Validate();
-  internal::RequireFinite("pitch", options.pitch_deg);
+  options.criterion.RequireInitialPitch(options.pitch_deg);
   internal::RequireFinite("pitch_rate", options.pitch_rate_deg_s);
   internal::RequireFinite("reference", options.reference_deg);
   if (plant.state_dim() < 4) throw InputError("plant", "needs at least the four TWR states");

@@ -23,6 +23,11 @@ struct StabilityCriterion {
 
   void Validate() const;
   std::string Describe() const;
+  /// An initial pitch the criterion can judge: finite and |pitch_deg| <= max_pitch_deg. A run
+  /// from outside has failed before it starts (and from 1e308 deg the model's trigonometry means
+  /// nothing), so such a start is bad input, not an unstable run.
+  /// @throws InputError(field, ...) otherwise.
+  void RequireInitialPitch(double pitch_deg, const std::string& field = "pitch") const;
 };
 
 struct TwrRunOptions {
