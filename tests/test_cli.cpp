@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cmath>
@@ -327,6 +328,65 @@ TEST_F(Cli, CareUnstabilisableIsExitOneWithStatus) {
   EXPECT_EQ(std::count(text.err.begin(), text.err.end(), '\n'), 1) << text.err;
 }
 
+// A failed solve's JSON holds no closed loop: null like P and K, never uninitialised numbers
+// (they used to print as denormals such as 6.9e-310). One problem with no stabilising solution
+// because (A, B) is not stabilisable, one because the Hamiltonian has eigenvalues on the
+// imaginary axis (x'' = -x, Q = 0), each by both methods.
+TEST_F(Cli, CareFailureJsonHasNoClosedLoop) {
+  const fs::path unstab =
+      Write("unstab.json",
+            R"({"A": [[1, 0], [0, -1]], "B": [[0], [1]], "Q": [[1, 0], [0, 1]], "R": [[1]]})");
+  const fs::path axis =
+      Write("axis.json",
+            R"({"A": [[0, 1], [-1, 0]], "B": [[0], [1]], "Q": [[0, 0], [0, 0]], "R": [[1]]})");
+  for (const fs::path& in : {unstab, axis}) {
+    for (const std::string method : {"hamiltonian-schur", "slicot-sb02od"}) {
+      const std::string where = in.filename().string() + " " + method;
+      const Result r = Run({"care", "--input", in.string(), "--method", method, "--json"});
+      EXPECT_EQ(r.code, 1) << where << ": " << r.err;
+      const json j = json::parse(r.out);
+      EXPECT_NE(j.at("status"), "success") << where;
+      EXPECT_TRUE(j.at("closed_loop_eigenvalues").is_null()) << where << ": " << j.dump();
+      EXPECT_TRUE(j.at("P").is_null()) << where;
+      EXPECT_TRUE(j.at("K").is_null()) << where;
+      // No number anywhere in the output is a denormal: what uninitialised doubles look like.
+      for (const auto& item : j.items()) {
+        if (item.value().is_number_float()) {
+          EXPECT_NE(std::fpclassify(item.value().get<double>()), FP_SUBNORMAL)
+              << where << ": " << item.key() << " = " << item.value();
+        }
+      }
+    }
+  }
+  // A success still lists them: two for the double integrator, both with Re < 0.
+  const Result ok =
+      Run({"care", "--input", Write("di.json", kDoubleIntegrator).string(), "--json"});
+  ASSERT_EQ(ok.code, 0) << ok.err;
+  const json eig = json::parse(ok.out).at("closed_loop_eigenvalues");
+  ASSERT_EQ(eig.size(), 2u) << eig.dump();
+  for (const auto& e : eig) EXPECT_LT(e[0].get<double>(), 0.0) << eig.dump();
+}
+
+// Starts at the edge of the stability criterion's +-135 deg are legitimate: a run from 135 deg
+// is judged (LOC does not recover: exit 1 with a verdict, not exit 2), and a range search ending at
+// 135 deg runs, including a grid whose last point lo + i res rounds an ulp past 135 (lo 0.3,
+// resolution 0.1).
+TEST_F(Cli, StartsAtTheCriterionEdgeAreRun) {
+  for (const std::string pitch : {"135", "-135"}) {
+    const Result r =
+        Run({"simulate", "--controller", "loc", "--pitch", pitch, "--duration", "0.1", "--json"});
+    EXPECT_EQ(r.code, 1) << pitch << ": " << r.err;
+    const json j = json::parse(r.out);
+    EXPECT_EQ(j.at("pitch_deg").get<double>(), std::stod(pitch));
+    EXPECT_FALSE(j.at("stable").get<bool>());
+  }
+  const Result range =
+      Run({"range", "--controller", "loc", "--dt", "1e-3", "--duration", "0.3", "--lo", "0.3",
+           "--hi", "135", "--resolution", "0.1", "--scan-step", "15", "--json"});
+  // Exit 2 (a refused start) if any probe's pitch lay past --hi.
+  EXPECT_EQ(range.code, 0) << range.err;
+}
+
 // ---------------------------------------------------------------------------------------------
 // Bad input: one test per kind. {cfg} is replaced by a TOML file holding `toml`, {json} by a
 // JSON file holding `json_text`, {dir} by the test's temporary directory.
@@ -389,6 +449,21 @@ const std::vector<BadInput>& BadInputs() {
       {"PitchTrailingJunk", {"simulate", "--pitch", "5deg"}, "--pitch"},
       {"PitchNan", {"simulate", "--pitch", "nan"}, "--pitch"},
       {"PitchOverflow", {"gains", "--pitch", "1e400"}, "--pitch"},
+      // Outside the stability criterion's +-135 deg: failed before it starts. 1e308 used to run
+      // and print a 309-digit peak.
+      {"PitchHuge", {"simulate", "--pitch", "1e308"}, "--pitch"},
+      {"PitchBeyondCriterion", {"simulate", "--controller", "loc", "--pitch", "135.5"}, "--pitch"},
+      {"PitchBeyondCriterionNegative", {"simulate", "--pitch", "-136"}, "--pitch"},
+      {"MonteCarloPitchBeyondCriterion", {"montecarlo", "--pitch", "140"}, "--pitch"},
+      {"MonteCarloHiBeyondCriterion", {"montecarlo", "--pitch", "10", "--hi", "150"}, "--hi"},
+      {"RangeHiBeyondCriterion", {"range", "--controller", "loc", "--hi", "180"}, "--hi"},
+      {"RangeLoBeyondCriterion", {"range", "--controller", "loc", "--lo", "-140"}, "--lo"},
+      {"BasinPitchRangeBeyondCriterion",
+       {"basin", "--pitch-range", "-150:0:5", "--out", "{dir}/basin"},
+       "--pitch-range"},
+      {"CtrbTrajectoryPitchBeyondCriterion",
+       {"ctrb", "--trajectory-pitch", "1e308", "--out", "{dir}/ctrb"},
+       "--trajectory-pitch"},
       {"PitchRateNotANumber", {"gains", "--pitch-rate", "fast"}, "--pitch-rate"},
       {"DtNotANumber", {"simulate", "--pitch", "5", "--dt", "1ms"}, "--dt"},
       {"ReferenceNotANumber", {"simulate", "--pitch", "5", "--reference", "x"}, "--reference"},
@@ -455,6 +530,18 @@ const std::vector<BadInput>& BadInputs() {
        "R",
        "",
        R"({"A": [[0, 1], [0, 0]], "B": [[0], [1]], "Q": [[1, 0], [0, 1]], "R": [[0]]})"},
+      // Singular, though Cholesky passes by one rounding: it used to be solved (exit 1,
+      // "inaccurate", residual 0.6).
+      {"CareRSingular",
+       {"care", "--input", "{json}", "--json"},
+       "R: is singular to working precision",
+       "",
+       R"({"A": [[1, 0], [0, 1]], "B": [[1, 0], [0, 1]], "Q": [[1, 0], [0, 1]], "R": [[2, 2], [2, 2]]})"},
+      {"CareRSingularSlicot",
+       {"care", "--input", "{json}", "--method", "slicot-sb02od"},
+       "R: is singular to working precision",
+       "",
+       R"({"A": [[1, 0], [0, 1]], "B": [[1, 0], [0, 1]], "Q": [[1, 0], [0, 1]], "R": [[2, 2], [2, 2]]})"},
       {"PrecisionWord",
        {"simulate", "--pitch", "10", "--saturation", "48", "--precision", "quad"},
        "--precision"},
