@@ -1,9 +1,11 @@
 // libFuzzer target: the CARE solver on arbitrary matrices decoded from the input bytes.
 // Contract (include/nfoc/riccati/care.hpp): SolveCare returns a status for every input of
-// consistent size (NaN, Inf, huge and tiny entries, indefinite or singular R, zero B,
-// unstabilisable pairs); a kSuccess is a finite, symmetric, stabilising P within the residual
-// tolerance; a workspace reused after another problem gives the same answer as a fresh one. The
-// same for NfocController's warm-started updates and for MultiprecisionCareSolver, where cheap.
+// consistent size (NaN, Inf, huge and tiny entries, zero B, unstabilisable pairs) except a
+// finite R it cannot invert (indefinite, not symmetric, singular to working precision), which it
+// refuses with InputError("R") exactly when RequireInvertibleR does; a kSuccess is a finite,
+// symmetric, stabilising P within the residual tolerance; a workspace reused after another problem
+// gives the same answer as a fresh one. The same for NfocController's warm-started updates and for
+// MultiprecisionCareSolver, where cheap.
 //
 // Input layout: n (0..8), m (0..3), a shape byte, an options byte, then the entries of A, B, Q
 // (or its factor C), R (or its factor D), each as a kind byte and its payload (see Entry()).
@@ -142,7 +144,29 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     }
     nfoc::fuzz::Fail("an empty problem was accepted", nfoc::CareSummary{});
   }
-  const nfoc::CareSummary s = nfoc::SolveCare(A, B, Q, R, options, ws);
+  nfoc::CareSummary s;
+  try {
+    s = nfoc::SolveCare(A, B, Q, R, options, ws);
+  } catch (const nfoc::InputError& e) {
+    // The one check of R: SolveCare refuses what RequireInvertibleR refuses, whatever A, B, Q.
+    if (e.field() != "R") throw;
+    try {
+      nfoc::RequireInvertibleR(R);
+    } catch (const nfoc::InputError&) {
+      return 0;
+    }
+    nfoc::fuzz::Fail("SolveCare refused an R that RequireInvertibleR accepts", nfoc::CareSummary{});
+  }
+  if (R.allFinite()) {
+    // And the other way round: an R the check refuses never reaches a status.
+    bool refused = false;
+    try {
+      nfoc::RequireInvertibleR(R);
+    } catch (const nfoc::InputError&) {
+      refused = true;
+    }
+    if (refused) nfoc::fuzz::Fail("SolveCare solved with an R that RequireInvertibleR refuses", s);
+  }
   if (std::getenv("NFOC_FUZZ_PRINT")) {  // for triage: what an input decodes to
     const Eigen::IOFormat fmt(Eigen::FullPrecision, 0, ", ", "; ", "", "", "[", "]");
     std::fprintf(stderr, "n=%d m=%d shape=%#x opts=%#x\n", static_cast<int>(n), static_cast<int>(m),

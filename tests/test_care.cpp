@@ -508,6 +508,11 @@ TEST_P(CareMethodTest, RSingularToWorkingPrecisionIsRefused) {
   const double c = 1.0 - std::ldexp(1.0, -52);
   ExpectRRefused(TwoInputDoubleIntegrator((MatrixXd(2, 2) << 1, c, c, 1).finished()), GetParam(),
                  "singular to working precision");
+  // Refused whatever A, B and Q are: a NaN elsewhere (otherwise the status kNonFiniteInput) does
+  // not turn the refusal into a status.
+  Problem p = TwoInputDoubleIntegrator((MatrixXd(2, 2) << 2, 2, 2, 2).finished());
+  p.A(0, 0) = std::numeric_limits<double>::quiet_NaN();
+  ExpectRRefused(p, GetParam(), "singular to working precision");
 }
 
 TEST_P(CareMethodTest, IllConditionedButInvertibleRIsNotRefused) {

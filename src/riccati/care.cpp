@@ -270,13 +270,14 @@ void SolveCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
   summary.spectral_abscissa = kNaN;
   summary.refinement_steps_done = 0;
 
+  // A finite R is checked first, so that whether R is refused does not depend on A, B and Q.
+  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(ws.Rchol = R);
+  if (R.allFinite()) RequireUsableR(R, llt, ws.Rmm);
   if (!A.allFinite() || !B.allFinite() || !Q.allFinite() || !R.allFinite()) {
     summary.status = CareStatus::kNonFiniteInput;
     summary.message = "A, B, Q or R contains NaN or Inf";
     return;
   }
-  Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(ws.Rchol = R);
-  RequireUsableR(R, llt, ws.Rmm);
   if (!internal::IsSymmetric(Q)) {
     summary.status = CareStatus::kQNotSymmetric;
     summary.message = "Q is not symmetric";
