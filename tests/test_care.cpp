@@ -499,8 +499,8 @@ TEST_P(CareMethodTest, RNotPositiveDefiniteIsRefused) {
 }
 
 TEST_P(CareMethodTest, RSingularToWorkingPrecisionIsRefused) {
-  // Singular, but Cholesky passes by one rounding (pivot 2 - fl(sqrt 2)^2 > 0): before this check
-  // it was solved, to a residual of 0.6.
+  // Singular, but Cholesky passes by one rounding (last pivot 4.4e-16 > 0); a solve from this
+  // factor has a residual of order one.
   ExpectRRefused(TwoInputDoubleIntegrator((MatrixXd(2, 2) << 2, 2, 2, 2).finished()), GetParam(),
                  "singular to working precision");
   // Positive definite in exact arithmetic, eigenvalues 2^-52 and 2 - 2^-52: rcond 1.1e-16 is

@@ -329,7 +329,7 @@ TEST_F(Cli, CareUnstabilisableIsExitOneWithStatus) {
 }
 
 // A failed solve's JSON holds no closed loop: null like P and K, never uninitialised numbers
-// (they used to print as denormals such as 6.9e-310). One problem with no stabilising solution
+// (which print as denormals such as 6.9e-310). One problem with no stabilising solution
 // because (A, B) is not stabilisable, one because the Hamiltonian has eigenvalues on the
 // imaginary axis (x'' = -x, Q = 0), each by both methods.
 TEST_F(Cli, CareFailureJsonHasNoClosedLoop) {
@@ -449,8 +449,8 @@ const std::vector<BadInput>& BadInputs() {
       {"PitchTrailingJunk", {"simulate", "--pitch", "5deg"}, "--pitch"},
       {"PitchNan", {"simulate", "--pitch", "nan"}, "--pitch"},
       {"PitchOverflow", {"gains", "--pitch", "1e400"}, "--pitch"},
-      // Outside the stability criterion's +-135 deg: failed before it starts. 1e308 used to run
-      // and print a 309-digit peak.
+      // Outside the stability criterion's +-135 deg: failed before it starts (and 1e308 would
+      // print a 309-digit peak).
       {"PitchHuge", {"simulate", "--pitch", "1e308"}, "--pitch"},
       {"PitchBeyondCriterion", {"simulate", "--controller", "loc", "--pitch", "135.5"}, "--pitch"},
       {"PitchBeyondCriterionNegative", {"simulate", "--pitch", "-136"}, "--pitch"},
@@ -530,8 +530,8 @@ const std::vector<BadInput>& BadInputs() {
        "R",
        "",
        R"({"A": [[0, 1], [0, 0]], "B": [[0], [1]], "Q": [[1, 0], [0, 1]], "R": [[0]]})"},
-      // Singular, though Cholesky passes by one rounding: it used to be solved (exit 1,
-      // "inaccurate", residual 0.6).
+      // Singular, though Cholesky passes by one rounding: bad input (exit 2), not a solve that
+      // ends "inaccurate" (exit 1).
       {"CareRSingular",
        {"care", "--input", "{json}", "--json"},
        "R: is singular to working precision",

@@ -176,9 +176,8 @@ void Diagnose(const Eigen::Ref<const Eigen::MatrixXd>& A,
 
 // The one check of R for every CARE entry point (SolveCare, and through it SolveGeneralCare, Lqr
 // and NfocController's cold solves; RequireInvertibleR for parsers). R is part of the problem's
-// statement: one the solve cannot invert is bad input, whatever A, B and Q are. Allocation-free: @p
-// llt factors R in place and
-// @p scratch is m x m.
+// statement: one the solve cannot invert is bad input, whatever A, B and Q are. No allocation:
+// @p llt has factored R in place, and @p scratch is m x m.
 void RequireUsableR(const Eigen::Ref<const Eigen::MatrixXd>& R,
                     const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>>& llt, Eigen::MatrixXd& scratch) {
   if (!internal::IsSymmetric(R)) throw InputError("R", "is not symmetric (to 1e-12 relative)");
@@ -186,11 +185,11 @@ void RequireUsableR(const Eigen::Ref<const Eigen::MatrixXd>& R,
     throw InputError("R", "is not positive definite (its Cholesky factorisation fails)");
   // Singular to working precision. G = B R^-1 B' and K = R^-1 B' P use R only through its
   // Cholesky factor, whose error in R^-1 B' is governed by the condition number of R scaled to a
-  // unit diagonal, S = D^-1/2 R D^-1/2 with D = diag(R), not by R's own (van der Sluis; Demmel
-  // 1989): a diagonal R = diag(1, 1e-17) is only a change of input units and is inverted exactly.
-  // When S's reciprocal condition number is below m eps the bound m kappa(S) eps exceeds one: R^-1
-  // has no correct digit, and whatever P came out would solve some other problem. (R = [[2, 2], [2,
-  // 2]] passes Cholesky by one rounding, with rcond(S) about 1e-17.)
+  // unit diagonal, S = D^-1/2 R D^-1/2 with D = diag(R), not by R's own (van der Sluis; Demmel,
+  // LAPACK Working Note 14): a diagonal R = diag(1, 1e-17) is a change of input units, inverted
+  // exactly. Below rcond(S) = m eps the error bound m kappa(S) eps exceeds one: R^-1 has no
+  // correct digit, and a P from it would solve some other problem. R = [[2, 2], [2, 2]] passes
+  // Cholesky by one rounding and has rcond(S) about 6e-17.
   const Eigen::Index m = R.rows();
   if (m == 1) return;  // S = 1: a positive scalar is perfectly conditioned, however small
   // S^-1 = D^1/2 R^-1 D^1/2, column by column into the scratch. Square roots taken one by one:

@@ -18,7 +18,8 @@ namespace nfoc {
 
 struct BasinOptions {
   TwrScenario scenario;
-  GridAxis pitch_deg = GridAxis::Linear(-90.0, 90.0, 61);           ///< linear spacing only
+  /// Linear spacing only, within +-run.criterion.max_pitch_deg (every cell is a run's start).
+  GridAxis pitch_deg = GridAxis::Linear(-90.0, 90.0, 61);
   GridAxis pitch_rate_deg_s = GridAxis::Linear(-600.0, 600.0, 61);  ///< linear spacing only
   TwrRunOptions run;  ///< pitch and pitch rate are set per cell; dt, duration, criterion used
   ParallelOptions parallel;

@@ -36,7 +36,8 @@ struct RangeLadderResult {
 };
 
 /// Repeats the search at halved steps until the answer moves by less than the resolution.
-/// @throws InputError for invalid options.
+/// @throws InputError for invalid options, and InputError("lo" / "hi") for a search end outside
+/// the criterion's pitch range (StabilityCriterion::RequireInitialPitch).
 RangeLadderResult FindStabilisationLimitOverSteps(const TwrScenario& scenario,
                                                   const TwrRunOptions& run,
                                                   const RangeSearchOptions& options,

@@ -74,7 +74,8 @@ struct TwrRunResult {
 /// theta, theta_dot, psi, psi_dot) from the initial condition in @p options. States beyond the
 /// fifth (the saturated model's x6, which winds up past 1e70 in runs that recover) are not held
 /// to sim.state_limit unless sim.state_limits says otherwise.
-/// @throws InputError for invalid options.
+/// @throws InputError for invalid options, InputError("pitch") for a start the criterion refuses
+/// (StabilityCriterion::RequireInitialPitch).
 TwrRunResult RunTwr(const SdcPlant& plant, Controller& controller, const TwrRunOptions& options);
 
 /// One row per step: t,theta,theta_dot,psi,psi_dot,theta_int,v1,v2 (SI: s, rad, rad/s, V).
