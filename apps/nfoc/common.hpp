@@ -57,6 +57,8 @@ std::string OneLine(std::string text);
 
 nlohmann::json ToJson(const Eigen::MatrixXd& M);
 nlohmann::json ToJson(const Eigen::VectorXd& v);
+/// status, method, message, residual, rcond and closed_loop_eigenvalues ([re, im] pairs; null
+/// unless the solve succeeded, empty when not computed).
 nlohmann::json ToJson(const CareSummary& s);
 /// "updates: 98 332 in double, 117 at 128 bits, ...; highest 576 bits"
 std::string DescribePrecision(const PrecisionCounts& c);

@@ -23,6 +23,11 @@ struct StabilityCriterion {
 
   void Validate() const;
   std::string Describe() const;
+  /// An initial pitch the criterion can judge: finite and |pitch_deg| <= max_pitch_deg. A run
+  /// from outside has failed before it starts (and from 1e308 deg the model's trigonometry means
+  /// nothing), so such a start is bad input, not an unstable run.
+  /// @throws InputError(field, ...) otherwise.
+  void RequireInitialPitch(double pitch_deg, const std::string& field = "pitch") const;
 };
 
 struct TwrRunOptions {
@@ -69,7 +74,8 @@ struct TwrRunResult {
 /// theta, theta_dot, psi, psi_dot) from the initial condition in @p options. States beyond the
 /// fifth (the saturated model's x6, which winds up past 1e70 in runs that recover) are not held
 /// to sim.state_limit unless sim.state_limits says otherwise.
-/// @throws InputError for invalid options.
+/// @throws InputError for invalid options, InputError("pitch") for a start the criterion refuses
+/// (StabilityCriterion::RequireInitialPitch).
 TwrRunResult RunTwr(const SdcPlant& plant, Controller& controller, const TwrRunOptions& options);
 
 /// One row per step: t,theta,theta_dot,psi,psi_dot,theta_int,v1,v2 (SI: s, rad, rad/s, V).
