@@ -6,10 +6,10 @@
 #include <fmt/format.h>
 #include <pybind11/complex.h>
 #include <pybind11/stl.h>
-#include <Eigen/Cholesky>
 
 #include "common.hpp"
 #include "nfoc/analysis/controllability.hpp"
+#include "nfoc/riccati/care.hpp"
 #include "nfoc/riccati/care_general.hpp"
 
 namespace nfoc::python {
@@ -53,9 +53,7 @@ CareResult Care(py::handle A_in, py::handle B_in, py::handle Q_in, py::handle R_
   const Eigen::MatrixXd R = R_in.is_none() ? Eigen::MatrixXd::Identity(m, m) : ToMatrix(R_in, "R");
   if (R.rows() != m || R.cols() != m)
     ThrowInput("R", fmt::format("must be {}, got {}", Shape(m, m), Shape(R.rows(), R.cols())));
-  if ((R - R.transpose()).norm() > 1e-12 * std::max(1.0, R.norm()) ||
-      Eigen::LLT<Eigen::MatrixXd>(R).info() != Eigen::Success)
-    ThrowInput("R", "is not symmetric positive definite");
+  RequireInvertibleR(R);  // the library's own check: symmetric, positive definite, invertible
   Eigen::MatrixXd S(0, 0), E(0, 0);
   if (!S_in.is_none()) {
     S = ToMatrix(S_in, "S");

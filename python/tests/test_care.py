@@ -147,6 +147,13 @@ def test_bad_R_names_R(R, why):
     assert e.value.field == "R" and why in str(e.value)
 
 
+def test_singular_R_is_refused_as_the_library_refuses_it():
+    # [[2, 2], [2, 2]] passes a Cholesky factorisation by one rounding, but cannot be inverted.
+    with pytest.raises(nfoc.InputError, match="^R: ") as e:
+        nfoc.care(-np.eye(2), np.eye(2), np.eye(2), np.array([[2.0, 2.0], [2.0, 2.0]]))
+    assert e.value.field == "R" and "singular" in str(e.value)
+
+
 def test_wrong_B_and_1d_input_are_named():
     with pytest.raises(nfoc.InputError) as e:
         nfoc.care(np.eye(2), np.ones((3, 1)), np.eye(2))
