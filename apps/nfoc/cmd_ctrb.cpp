@@ -127,8 +127,8 @@ Command AddCtrb(CLI::App& app) {
                     : o->x4_range.empty()
                         ? GridAxis::Linear(-12000, 12000, cuboid ? 25 : 241)
                         : ParseGridAxis(o->x4_range, "--x4-range", GridAxis::Spacing::kLinear);
-    if (o->x3_fixed) internal::RequireFinite("--x3-fixed", *o->x3_fixed);
-    if (o->x4_fixed) internal::RequireFinite("--x4-fixed", *o->x4_fixed);
+    if (o->x3_fixed) RequireFiniteFlag("--x3-fixed", *o->x3_fixed);
+    if (o->x4_fixed) RequireFiniteFlag("--x4-fixed", *o->x4_fixed);
     if (augmented) {
       const auto spacing =
           o->x6_linear ? GridAxis::Spacing::kLinear : GridAxis::Spacing::kLogSymmetric;

@@ -33,8 +33,8 @@ Command AddGains(CLI::App& app) {
   return [o]() {
     const ControllerKind kind =
         AsFlag("controller", "--controller", [&] { return ParseControllerKind(o->controller); });
-    internal::RequireFinite("--pitch", o->pitch_deg);
-    internal::RequireFinite("--pitch-rate", o->pitch_rate_deg_s);
+    RequireFiniteFlag("--pitch", o->pitch_deg);
+    RequireFiniteFlag("--pitch-rate", o->pitch_rate_deg_s);
     const TwrConfig cfg = o->robot.Load();
     const TwrModel model(cfg.robot.Resolve());
     ControllerDesign design = DesignTwrController(kind, model, cfg.weights);

@@ -57,10 +57,10 @@ Command AddRange(CLI::App& app) {
     flagged([&] { search.Validate(); });
     StepLadderOptions ladder;
     if (o->dt != 0.0) {
-      internal::RequirePositive("--dt", o->dt);
+      RequirePositiveFlag("--dt", o->dt);
       ladder.first_dt = ladder.min_dt = o->dt;
     } else {
-      internal::RequirePositive("--min-dt", o->min_dt);
+      RequirePositiveFlag("--min-dt", o->min_dt);
       ladder.min_dt = o->min_dt;
     }
     run.sim.dt = ladder.first_dt;

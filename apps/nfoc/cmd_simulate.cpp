@@ -69,7 +69,7 @@ Command AddSimulate(CLI::App& app) {
                        fmt::format("unknown '{}', expected rk4 or adaptive", o->integrator));
     o->sampling.Apply(o->scenario, scenario, run.sim, o->reference_deg);
     run.criterion.RequireInitialPitch(o->pitch_deg, "--pitch");
-    internal::RequireFinite("--reference", o->reference_deg);
+    RequireFiniteFlag("--reference", o->reference_deg);
 
     CareSummary design;
     std::unique_ptr<TwrExperiment> e = TwrExperiment::Build(scenario, &design);

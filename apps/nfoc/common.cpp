@@ -8,6 +8,15 @@
 
 namespace nfoc::cli {
 
+void RequireFiniteFlag(const std::string& flag, double value) {
+  if (!std::isfinite(value)) throw InputError(flag, fmt::format("must be finite, got {}", value));
+}
+
+void RequirePositiveFlag(const std::string& flag, double value) {
+  RequireFiniteFlag(flag, value);
+  if (!(value > 0.0)) throw InputError(flag, fmt::format("must be > 0, got {}", value));
+}
+
 const CLI::Validator& RealNumber() {
   static const CLI::Validator v(
       [](std::string& s) -> std::string {

@@ -34,6 +34,11 @@ struct RobotOptions {
 /// "1,2", "0x10", "nan" and "1e400" are refused while parsing, naming the option).
 const CLI::Validator& RealNumber();
 
+/// A flag's value that must be finite / positive (and finite): InputError naming the flag.
+/// The CLI's own checks: the command line uses only the library's public API.
+void RequireFiniteFlag(const std::string& flag, double value);
+void RequirePositiveFlag(const std::string& flag, double value);
+
 /// For file options: an empty argument is an error, not "option not given".
 const CLI::Validator& NonEmpty();
 
