@@ -94,7 +94,7 @@ pcdir=$(dirname "$(find "$prefix" -name nfoc.pc)")
 export PKG_CONFIG_PATH="$pcdir"
 pc_version=$(pkg-config --modversion nfoc)
 # shellcheck disable=SC2046,SC2086
-$launcher "$cxx" -std=c++20 $cxxflags $(pkg-config --cflags nfoc) "$src/tests/pkgconfig_consumer.cpp" \
+${launcher//;/ } "$cxx" -std=c++20 $cxxflags $(pkg-config --cflags nfoc) "$src/tests/pkgconfig_consumer.cpp" \
   -o "$work/pkgconfig_consumer" $ldflags $(pkg-config --libs nfoc)
 "$work/pkgconfig_consumer" >"$work/pkgconfig_consumer.out" 2>&1 || fail "pkgconfig_consumer failed"
 sed "s/^/  pkgconfig_consumer: /" "$work/pkgconfig_consumer.out"
