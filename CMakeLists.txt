@@ -68,12 +68,11 @@ target_include_directories(nfoc PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_
                                        $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(nfoc PUBLIC cxx_std_20)  # the public headers are C++20
 target_compile_options(nfoc PRIVATE ${NFOC_WARNINGS})
-# A lean start for the nfoc executable: on this project's VM a start-up pays about 40 us per page
-# fault (the loader's work included), and each shared library costs a dozen faults or more.
-# Linked as below, nfoc loads only libc and libm: its start went from 10-11 ms to about 6 ms
-# (BENCHMARKS.md), against issue 4's 30 ms for a whole LOC run. fmt's compiled part is built into
-# libnfoc (src/io/fmt_impl.cpp; header-only fmt cost about 3 s per file that formats), toml++ is
-# used header-only, and SLICOT, LAPACK, BLAS and libgfortran come from their static archives.
+# A lean start for the nfoc executable: on this project's VM every shared library costs a dozen
+# page faults or more at start-up, a visible share of a whole LOC run (BENCHMARKS.md, section 3).
+# Linked as below, nfoc loads only libc and libm. fmt's compiled part is built into libnfoc
+# (src/io/fmt_impl.cpp; header-only fmt would recompile it in every file that formats), toml++
+# is used header-only, and SLICOT, LAPACK, BLAS and libgfortran come from their static archives.
 # Off: the shared libraries, as any other build.
 option(NFOC_LEAN_START "Link static LAPACK/BLAS/SLICOT and libstdc++, header-only fmt/toml++" ON)
 set(NFOC_NUMERIC_LIBS ${IPOPT_LINK_LIBRARIES} ${SLICOT_LIBRARY} ${LAPACK_LIBRARIES} quadmath
@@ -158,14 +157,10 @@ if(NFOC_BUILD_APPS)
   add_library(nfoc_cli_shared OBJECT ${NFOC_CLI_SHARED})
   target_compile_options(nfoc_cli_shared PRIVATE ${NFOC_WARNINGS})
   target_link_libraries(nfoc_cli_shared PUBLIC nfoc CLI11::CLI11)
-  # CLI11, nlohmann/json and Eigen are most of each command's compile time: parsed once.
-  target_precompile_headers(nfoc_cli_shared PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>
-                            <Eigen/Dense> <fmt/format.h>)
   add_executable(nfoc_cli ${NFOC_CLI_SOURCES})
   set_target_properties(nfoc_cli PROPERTIES OUTPUT_NAME nfoc)
   target_compile_options(nfoc_cli PRIVATE ${NFOC_WARNINGS})
   target_link_libraries(nfoc_cli PRIVATE nfoc_cli_shared nfoc CLI11::CLI11)
-  target_precompile_headers(nfoc_cli REUSE_FROM nfoc_cli_shared)
   if(NFOC_LEAN_START)  # the rest of the lean start: libstdc++ and libgcc_s not loaded either
     target_link_options(nfoc_cli PRIVATE -static-libstdc++ -static-libgcc)
   endif()
@@ -208,7 +203,6 @@ if(NFOC_BUILD_APPS)
   set_target_properties(nfoc_ev3 PROPERTIES OUTPUT_NAME nfoc-ev3)
   target_compile_options(nfoc_ev3 PRIVATE ${NFOC_WARNINGS})
   target_link_libraries(nfoc_ev3 PRIVATE nfoc_cli_shared nfoc CLI11::CLI11)
-  target_precompile_headers(nfoc_ev3 REUSE_FROM nfoc_cli_shared)
   if(NFOC_LEAN_START)
     target_link_options(nfoc_ev3 PRIVATE -static-libstdc++ -static-libgcc)
   endif()

@@ -505,8 +505,9 @@ RecoveryBoundResult FindRecoveryBound(const RecoveryDynamics& f,
   }
   r.minimum_time =
       SolveRecoveryMinimumTime(f, initial(*r.last_recoverable), options.recovery, *best);
-  // Warm from the feasible history IPOPT can stall on a machine whose rounding differs (seen on
-  // CI's): a cold start (the feasibility probe's own) is the second try, counted in attempts.
+  // A cold start (the feasibility probe's own) is the second try, counted in attempts. In the
+  // sanitizer build IPOPT calls this problem infeasible from both starts, where Release solves
+  // it; the caller then has at_limit, the feasible recovery, to show instead.
   if (r.minimum_time->status == RecoveryStatus::kSolverFailed) {
     RecoverySolution cold =
         Solve(f, initial(*r.last_recoverable), options.recovery, Mode::kMinimumTime, nullptr);

@@ -1,6 +1,6 @@
 // fmt's compiled part, inside libnfoc under NFOC_LEAN_START (CMakeLists.txt): Debian ships fmt as
 // a shared library only, whose loading the lean start avoids, and header-only fmt (the other way
-// to avoid it) costs every file that formats about 3 s of compile time. format-inl.h holds fmt's
+// to avoid it) recompiles this in every file that formats. format-inl.h holds fmt's
 // out-of-line definitions; the instantiations are the templates fmt/format.h declares extern or
 // calls without defining (dragonbox, the locale hooks).
 #ifdef NFOC_FMT_IMPL
