@@ -98,6 +98,79 @@ TEST_F(TwrModelTest, SdcFactorisationReproducesTheDynamics) {
   }
 }
 
+// Every SDC offered (issue 20) factorises the same f: the test above for each, over the
+// criterion's whole pitch range (+-135 deg), at the same 1e-12 of the largest term.
+class TwrSdcFamilyTest : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(TwrSdcFamilyTest, ReproducesTheDynamics) {
+  const TwrModel model(Ev3Spec().Resolve(), ParseTwrSdc(GetParam()));
+  std::mt19937 rng(777);
+  std::uniform_real_distribution<double> angle(-2.35, 2.35), rate(-150.0, 150.0),
+      wheel(-50.0, 50.0), volt(-100.0, 100.0);
+  Eigen::MatrixXd A(5, 5), B(5, 2);
+  Eigen::VectorXd f(5), x(5);
+  for (int trial = 0; trial < 2000; ++trial) {
+    x << wheel(rng), rate(rng), angle(rng), rate(rng), wheel(rng);
+    const Eigen::Vector2d u(volt(rng), volt(rng));
+    model.Factorise(x, A, B);
+    model.Dynamics(x, u, f);
+    const Eigen::VectorXd sdc = A * x + B * u;
+    const double scale = (A.cwiseAbs() * x.cwiseAbs() + B.cwiseAbs() * u.cwiseAbs()).maxCoeff();
+    ASSERT_LE((sdc - f).cwiseAbs().maxCoeff(), 1e-12 * scale) << "x = " << x.transpose();
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Offered, TwrSdcFamilyTest,
+                         ::testing::Values("paper", "pitch", "alpha:0.25", "alpha:0.5",
+                                           "alpha:0.9"));
+
+TEST(TwrSdc, FamilyIsAffineInAlphaAndItsEndsDiffer) {
+  // A(alpha) = alpha A(paper) + (1 - alpha) A(pitch) to rounding (1e-14 of the entry), and the
+  // two ends differ exactly where the centripetal terms sit: columns 3 and 4 of rows 2 and 4.
+  const RobotParameters p = Ev3Spec().Resolve();
+  const TwrModel paper(p), pitch(p, ParseTwrSdc("pitch")), mid(p, ParseTwrSdc("alpha:0.3"));
+  Eigen::MatrixXd A1(5, 5), A0(5, 5), Am(5, 5), B1(5, 2), B0(5, 2), Bm(5, 2);
+  Eigen::VectorXd x(5);
+  x << 0.3, -1.0, 0.8, 4.0, 0.1;
+  paper.Factorise(x, A1, B1);
+  pitch.Factorise(x, A0, B0);
+  mid.Factorise(x, Am, Bm);
+  const Eigen::MatrixXd blend = 0.3 * A1 + 0.7 * A0;
+  for (Eigen::Index i = 0; i < 5; ++i)
+    for (Eigen::Index j = 0; j < 5; ++j)
+      EXPECT_NEAR(Am(i, j), blend(i, j), 1e-14 * std::max(1.0, std::abs(blend(i, j))));
+  EXPECT_EQ(B1, B0);
+  EXPECT_EQ(B1, Bm);
+  const Eigen::MatrixXd diff = (A1 - A0).cwiseAbs();
+  for (Eigen::Index i = 0; i < 5; ++i)
+    for (Eigen::Index j = 0; j < 5; ++j) {
+      const bool centripetal = (i == 1 || i == 3) && (j == 2 || j == 3);
+      if (centripetal)
+        EXPECT_GT(diff(i, j), 1e-3) << i << "," << j;
+      else
+        EXPECT_EQ(diff(i, j), 0.0) << i << "," << j;
+    }
+}
+
+TEST(TwrSdc, NamesRoundTripAndBadOnesAreRefused) {
+  EXPECT_EQ(ParseTwrSdc("paper").alpha, 1.0);
+  EXPECT_EQ(ParseTwrSdc("pitch").alpha, 0.0);
+  EXPECT_EQ(ParseTwrSdc("alpha:0.25").alpha, 0.25);
+  EXPECT_EQ(ParseTwrSdc("alpha:1").ToString(), "paper");
+  for (double a : {0.0, 0.1, 1.0 / 3.0, 0.999, 1.0})
+    EXPECT_EQ(ParseTwrSdc(TwrSdc{a}.ToString()).alpha, a) << a;
+  for (const char* bad :
+       {"", "Paper", "alpha:", "alpha:1.5", "alpha:-0.1", "alpha:nan", "alpha:0.5x", "beta:0.5"}) {
+    try {
+      ParseTwrSdc(bad);
+      ADD_FAILURE() << "accepted '" << bad << "'";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.field(), "sdc") << bad;
+    }
+  }
+  EXPECT_THROW(TwrModel(Ev3Spec().Resolve(), TwrSdc{2.0}), InputError);
+}
+
 TEST_F(TwrModelTest, SdcIsExactAtTinyPitch) {
   // x3 -> 0 is where e23/x3 would cancel badly without Sinc.
   Eigen::MatrixXd A(5, 5), B(5, 2);

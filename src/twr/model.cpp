@@ -1,8 +1,44 @@
 #include "nfoc/twr/model.hpp"
 
+#include <charconv>
 #include <cmath>
 
+#include <fmt/format.h>
+
+#include "nfoc/error.hpp"
+
 namespace nfoc {
+
+bool TwrSdc::IsValid(std::string* why) const {
+  if (std::isfinite(alpha) && alpha >= 0.0 && alpha <= 1.0) return true;
+  if (why) *why = fmt::format("alpha must be within [0, 1], got {}", alpha);
+  return false;
+}
+
+std::string TwrSdc::ToString() const {
+  if (alpha == 1.0) return "paper";
+  if (alpha == 0.0) return "pitch";
+  return fmt::format("alpha:{}", alpha);
+}
+
+TwrSdc ParseTwrSdc(std::string_view text, std::string_view field) {
+  if (text == "paper") return {1.0};
+  if (text == "pitch") return {0.0};
+  constexpr std::string_view prefix = "alpha:";
+  if (text.starts_with(prefix)) {
+    const std::string_view number = text.substr(prefix.size());
+    TwrSdc sdc{std::nan("")};
+    const auto [end, ec] = std::from_chars(number.data(), number.data() + number.size(), sdc.alpha);
+    if (ec != std::errc() || end != number.data() + number.size() || number.empty())
+      throw InputError(std::string(field),
+                       fmt::format("'{}' is not alpha:A with A a number in [0, 1]", text));
+    if (std::string why; !sdc.IsValid(&why)) throw InputError(std::string(field), why);
+    return sdc;
+  }
+  throw InputError(
+      std::string(field),
+      fmt::format("unknown SDC '{}', expected paper, pitch or alpha:A (A in [0, 1])", text));
+}
 
 TwrCoefficients::TwrCoefficients(const RobotParameters& p) {
   const double n2Jm = p.n * p.n * p.Jm;
@@ -50,7 +86,8 @@ struct StateTerms {
   double f22;        // = f41(x3)
   double e23_by_x3;  // e23(x3) / x3
   double e43_by_x3;
-  double e24, e44;
+  double e24, e44;  // the centripetal terms' pitch-rate column (x4 sin(x3) M R L f21, ...)
+  double c24_by_x3, c44_by_x3;  // the same terms' pitch column (x4^2 sinc(x3) M R L f21, ...)
 };
 
 StateTerms Terms(const TwrCoefficients& k, const RobotParameters& p, double x3, double x4) {
@@ -65,6 +102,8 @@ StateTerms Terms(const TwrCoefficients& k, const RobotParameters& p, double x3, 
   t.e43_by_x3 = sc * k.MgL * k.f42;
   t.e24 = x4 * s * MRL * k.f21;
   t.e44 = x4 * s * MRL * t.f22;
+  t.c24_by_x3 = x4 * x4 * sc * MRL * k.f21;
+  t.c44_by_x3 = x4 * x4 * sc * MRL * t.f22;
   return t;
 }
 
@@ -99,16 +138,23 @@ std::string TwrForceModel::StateName(Eigen::Index i) const {
   return names[i];
 }
 
-TwrModel::TwrModel(const RobotParameters& p) : p_(p), k_(p), q_(p) {}
+TwrModel::TwrModel(const RobotParameters& p, const TwrSdc& sdc) : p_(p), k_(p), q_(p), sdc_(sdc) {
+  if (std::string why; !sdc.IsValid(&why)) throw InputError("sdc", why);
+}
 
 void TwrModel::Factorise(const ConstVecRef& x, MatRef A, MatRef B) const {
   const StateTerms t = Terms(k_, p_, x(2), x(3));
   const double f41 = t.f22;
+  // The paper's SDC (alpha = 1) takes exactly the expressions it always had: 1 * e and e + 0 are
+  // the same bits.
+  const double alpha = sdc_.alpha, beta = 1.0 - alpha;
+  const double em23_by_x3 = t.e23_by_x3 + beta * t.c24_by_x3;
+  const double em43_by_x3 = t.e43_by_x3 + beta * t.c44_by_x3;
   const double em22 = 2 * k_.d * t.f22 - 2 * (k_.d + k_.fw) * k_.f21;
-  const double em24 = t.e24 + 2 * k_.d * (k_.f21 - t.f22);
+  const double em24 = alpha * t.e24 + 2 * k_.d * (k_.f21 - t.f22);
   const double fm21 = k_.c * (k_.f21 - t.f22);
   const double em42 = 2 * k_.d * k_.f42 - 2 * (k_.d + k_.fw) * f41;
-  const double em44 = t.e44 + 2 * k_.d * (f41 - k_.f42);
+  const double em44 = alpha * t.e44 + 2 * k_.d * (f41 - k_.f42);
   const double fm41 = k_.c * (f41 - k_.f42);
   const double inv = 1.0 / t.den;
   // Through fixed-size maps: zeroing a runtime-size Ref is a memset call (an eighth of this).
@@ -117,11 +163,11 @@ void TwrModel::Factorise(const ConstVecRef& x, MatRef A, MatRef B) const {
   Eigen::Map<Eigen::Matrix<double, 5, 2>, 0, Stride>(B.data(), Stride(B.outerStride())).setZero();
   A(0, 1) = 1.0;
   A(1, 1) = em22 * inv;
-  A(1, 2) = t.e23_by_x3 * inv;
+  A(1, 2) = em23_by_x3 * inv;
   A(1, 3) = em24 * inv;
   A(2, 3) = 1.0;
   A(3, 1) = em42 * inv;
-  A(3, 2) = t.e43_by_x3 * inv;
+  A(3, 2) = em43_by_x3 * inv;
   A(3, 3) = em44 * inv;
   A(4, 0) = 1.0;
   B(1, 0) = B(1, 1) = fm21 * inv;

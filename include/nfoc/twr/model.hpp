@@ -2,6 +2,8 @@
 // The planar two-wheel robot of the paper, Section 2: yaw neglected, x = [theta, theta_dot, psi,
 // psi_dot] (+ x5 = integral of the wheel-angle error for tracking). x3 = psi is the body pitch.
 #include <cmath>
+#include <string>
+#include <string_view>
 
 #include <Eigen/Core>
 
@@ -89,6 +91,29 @@ class TwrForceModel final : public SdcPlant {
   TwrLagrangeConstants q_;
 };
 
+/// Which SDC factorisation of Eq. (3) TwrModel::Factorise returns (issue 20). The dynamics are
+/// the same for every choice; A(x) is not, and with it the frozen Riccati equation and NFOC's law.
+///
+/// Only the centripetal terms c_i(x3) x4^2 sin(x3) of x2' and x4' (c_2 = M R L f21, c_4 =
+/// M R L f22(x3), over the determinant a + b(x3)) have two smooth homes: the pitch-rate column
+/// as (c_i x4 sin x3) x4, the paper's Eq. (3), or the pitch column as (c_i x4^2 sinc x3) x3.
+/// The gravity terms in sin(x3) have only the pitch column (sin(x3) / x4 is not bounded), and
+/// the damping and voltage terms are linear already. alpha puts the share alpha of each
+/// centripetal term in the pitch-rate column and 1 - alpha in the pitch column; every alpha in
+/// [0, 1] factorises f exactly, and the blend is affine in alpha (Cimen's SDC families).
+struct TwrSdc {
+  double alpha = 1.0;  ///< 1: the paper's (pitch-rate column); 0: the pitch column
+
+  /// alpha finite and within [0, 1].
+  bool IsValid(std::string* why) const;
+  /// "paper", "pitch" or "alpha:A" (A printed to round-trip).
+  std::string ToString() const;
+  bool IsPaper() const { return alpha == 1.0; }
+};
+/// "paper" (alpha = 1), "pitch" (alpha = 0) or "alpha:A" with A in [0, 1].
+/// @throws InputError naming @p field for an unknown name or an alpha outside [0, 1].
+TwrSdc ParseTwrSdc(std::string_view text, std::string_view field = "sdc");
+
 /// Eq. (3): five states (x5' = x1), the two motor voltages (v1, v2) as inputs. The flagship plant.
 /// For tracking a wheel-angle reference r, the simulator runs this model on the error
 /// coordinates (x1 - r, x2, x3, x4, x5): the dynamics do not depend on x1, so that is exact.
@@ -97,7 +122,8 @@ class TwrModel final : public SdcPlant {
   static constexpr Eigen::Index kStates = 5;
   static constexpr Eigen::Index kInputs = 2;
 
-  explicit TwrModel(const RobotParameters& p);
+  /// @throws InputError("sdc", ...) for an invalid @p sdc.
+  explicit TwrModel(const RobotParameters& p, const TwrSdc& sdc = {});
   Eigen::Index state_dim() const override { return kStates; }
   Eigen::Index input_dim() const override { return kInputs; }
   void Factorise(const ConstVecRef& x, MatRef A, MatRef B) const override;
@@ -110,11 +136,13 @@ class TwrModel final : public SdcPlant {
   const RobotParameters& parameters() const { return p_; }
   const TwrCoefficients& coefficients() const { return k_; }
   const TwrLagrangeConstants& lagrange_constants() const { return q_; }
+  const TwrSdc& sdc() const { return sdc_; }
 
  private:
   RobotParameters p_;
   TwrCoefficients k_;
   TwrLagrangeConstants q_;
+  TwrSdc sdc_;
 };
 
 }  // namespace nfoc
