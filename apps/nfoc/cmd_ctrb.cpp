@@ -42,6 +42,7 @@ struct Opts {
   std::string out;
   bool no_plot = false;
   bool json = false;
+  std::string sdc = "paper";
   RobotOptions robot;
 };
 
@@ -104,12 +105,17 @@ Command AddCtrb(CLI::App& app) {
       ->required();
   sub->add_flag("--no-plot", o->no_plot, "write the CSV only (no gnuplot)");
   sub->add_flag("--json", o->json, "print the summary as JSON");
+  sub->add_option("--sdc", o->sdc,
+                  "the SDC factorisation mapped (and NFOC's on the trajectory): paper, pitch or "
+                  "alpha:A (A in [0, 1])")
+      ->capture_default_str();
   o->robot.Add(*sub);
 
   return [o]() {
     // Inputs first, so that a bad flag costs no computation.
     std::optional<double> volts;
     if (!o->saturation.empty()) volts = ParseSaturationVolts(o->saturation);
+    const TwrSdc sdc = ParseTwrSdc(o->sdc, "--sdc");
     const bool augmented = volts.has_value();
     const bool section = o->x3_fixed || o->x4_fixed;
     if (!augmented && !o->x6_range.empty())
@@ -172,6 +178,7 @@ Command AddCtrb(CLI::App& app) {
     ControllabilityFigureSpec fs_spec;
     fs_spec.saturation_V = volts;
     fs_spec.robot = cfg.robot;
+    fs_spec.sdc = sdc;
     fs_spec.weights = cfg.weights;
     fs_spec.map = spec;
     fs_spec.matlab_rule = matlab_rule;
@@ -231,6 +238,7 @@ Command AddCtrb(CLI::App& app) {
                    {"points", map.points.size()}};
       j["figure_rule"] = matlab_rule ? "matlab" : "relative";
       j["relative_tolerance"] = spec.analysis.relative_tolerance;
+      j["sdc"] = sdc.ToString();
       j["matlab"] = Json(by_matlab, map.has_x6());
       j["relative"] = Json(by_rel, map.has_x6());
       j["scaled_matlab"] = Json(by_scaled, map.has_x6());

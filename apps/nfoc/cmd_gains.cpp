@@ -17,6 +17,7 @@ Command AddGains(CLI::App& app) {
     std::string controller = "nfoc";
     double pitch_deg = 0.0, pitch_rate_deg_s = 0.0;
     bool json = false;
+    std::string sdc = "paper", q_schedule = "none";
     RobotOptions robot;
   };
   auto o = std::make_shared<Opts>();
@@ -28,6 +29,11 @@ Command AddGains(CLI::App& app) {
   sub->add_option("--pitch-rate", o->pitch_rate_deg_s, "pitch rate x4 [deg/s]")
       ->check(RealNumber())
       ->capture_default_str();
+  sub->add_option("--sdc", o->sdc,
+                  "NFOC's SDC factorisation: paper, pitch or alpha:A (A in [0, 1])")
+      ->capture_default_str();
+  sub->add_option("--q-schedule", o->q_schedule, "NFOC's Q(x): none or B[,W] (see range --help)")
+      ->capture_default_str();
   sub->add_flag("--json", o->json, "print a JSON object with key K");
   o->robot.Add(*sub);
   return [o]() {
@@ -35,9 +41,14 @@ Command AddGains(CLI::App& app) {
         AsFlag("controller", "--controller", [&] { return ParseControllerKind(o->controller); });
     RequireFiniteFlag("--pitch", o->pitch_deg);
     RequireFiniteFlag("--pitch-rate", o->pitch_rate_deg_s);
+    const TwrSdc sdc = ParseTwrSdc(o->sdc, "--sdc");
+    const TwrQSchedule schedule = ParseTwrQSchedule(o->q_schedule, "--q-schedule");
+    if (kind != ControllerKind::kNfoc && (!sdc.IsPaper() || !schedule.IsConstant()))
+      throw InputError(sdc.IsPaper() ? "--q-schedule" : "--sdc",
+                       "applies to the NFOC controller only");
     const TwrConfig cfg = o->robot.Load();
-    const TwrModel model(cfg.robot.Resolve());
-    ControllerDesign design = DesignTwrController(kind, model, cfg.weights);
+    const TwrModel model(cfg.robot.Resolve(), sdc);
+    ControllerDesign design = DesignTwrController(kind, model, cfg.weights, {}, schedule);
     CareSummary summary = design.summary;
     if (design.controller && kind == ControllerKind::kNfoc) {
       Eigen::VectorXd x = Eigen::VectorXd::Zero(5);
@@ -58,6 +69,10 @@ Command AddGains(CLI::App& app) {
     if (o->json) {
       nlohmann::json j;
       j["controller"] = o->controller;
+      if (kind == ControllerKind::kNfoc) {
+        j["sdc"] = sdc.ToString();
+        j["q_schedule"] = schedule.ToString();
+      }
       j["pitch_deg"] = o->pitch_deg;
       j["pitch_rate_deg_s"] = o->pitch_rate_deg_s;
       j["K"] = ToJson(K);

@@ -49,6 +49,16 @@ void ScenarioOptions::Add(CLI::App& app) {
   app.add_option("--max-precision", max_precision,
                  "with --precision auto: the most bits tried before the run stops")
       ->capture_default_str();
+  app.add_option("--sdc", sdc,
+                 "NFOC's SDC factorisation of Eq. (3): paper (the centripetal terms x4^2 sin x3 in "
+                 "the pitch-rate column), pitch (in the pitch column) or alpha:A, the blend with "
+                 "the share A in [0, 1] in the pitch-rate column")
+      ->capture_default_str();
+  app.add_option("--q-schedule", q_schedule,
+                 "NFOC's state-dependent Q(x): none, or B[,W]: the balance weights q33, q44 times "
+                 "1 + B x3^2 and the wheel weights q11, q22, q55 times 1 + W x3^2, x3 the pitch "
+                 "in rad, each gain in [-0.18, 1e4]")
+      ->capture_default_str();
   robot.Add(app);
 }
 
@@ -61,6 +71,12 @@ TwrScenario ScenarioOptions::Build() const {
   if (!saturation.empty()) s.saturation_V = ParseSaturationVolts(saturation);
   s.saturation_model = ParseSaturationModel(saturation_model);
   s.qc = ParseQcReading(qc);
+  s.sdc = ParseTwrSdc(sdc, "--sdc");
+  s.q_schedule = ParseTwrQSchedule(q_schedule, "--q-schedule");
+  if (s.controller != ControllerKind::kNfoc && !s.sdc.IsPaper())
+    throw InputError("--sdc", "applies to the NFOC controller only");
+  if (s.controller != ControllerKind::kNfoc && !s.q_schedule.IsConstant())
+    throw InputError("--q-schedule", "applies to the NFOC controller only");
   if (uncertain && (!plant_params.empty() || !plant_config.empty()))
     throw InputError("--uncertain", "give either --uncertain or --plant-params/--plant-config");
   if (uncertain) s.plant = UncertainSpec(s.design);

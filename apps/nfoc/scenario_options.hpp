@@ -20,7 +20,8 @@ struct ScenarioOptions {
   std::string plant_params, plant_config;
   std::string precision = "auto";
   int max_precision = PrecisionOptions{}.max_bits;
-  RobotOptions robot;  ///< the design robot (--params, --config)
+  std::string sdc = "paper", q_schedule = "none";  ///< NFOC's factorisation and Q(x) (issue 20)
+  RobotOptions robot;                              ///< the design robot (--params, --config)
 
   void Add(CLI::App& app);
   /// @throws InputError naming the flag.

@@ -279,7 +279,7 @@ ControllabilityFigureResult MakeControllabilityFigure(const ControllabilityFigur
   }
 
   // The map.
-  const auto model = std::make_shared<const TwrModel>(spec.robot.Resolve());
+  const auto model = std::make_shared<const TwrModel>(spec.robot.Resolve(), spec.sdc);
   PlantFactory factory = [model, volts]() -> std::unique_ptr<SdcPlant> {
     if (!volts) return std::make_unique<TwrModel>(*model);
     return std::make_unique<SaturationAugmentedPlant>(*model, *volts, Eigen::Vector2d(1, 1));
@@ -295,6 +295,7 @@ ControllabilityFigureResult MakeControllabilityFigure(const ControllabilityFigur
     scenario.controller = spec.run->controller;
     scenario.design = spec.robot;
     scenario.weights = spec.weights;
+    if (spec.run->controller == ControllerKind::kNfoc) scenario.sdc = spec.sdc;
     scenario.saturation_V = volts;
     CareSummary why;
     std::unique_ptr<TwrExperiment> e = TwrExperiment::Build(scenario, &why);

@@ -1,5 +1,10 @@
 #include "nfoc/twr/controllers.hpp"
 
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <utility>
+
 #include <fmt/format.h>
 
 #include "nfoc/control/lqr.hpp"
@@ -19,6 +24,55 @@ void TwrWeights::Validate() const {
     internal::RequirePositive(fmt::format("weights.R[{}]", i), R(i));
 }
 
+bool TwrQSchedule::IsValid(std::string* why) const {
+  for (const auto& [name, gain] :
+       {std::pair{"balance gain", balance_gain}, {"wheel gain", wheel_gain}}) {
+    if (std::isfinite(gain) && gain >= kMinGain && gain <= kMaxGain) continue;
+    if (why)
+      *why = fmt::format("the {} must be within [{:.4f}, {:g}] per rad^2, got {}", name, kMinGain,
+                         kMaxGain, gain);
+    return false;
+  }
+  return true;
+}
+
+std::string TwrQSchedule::ToString() const {
+  return IsConstant() ? "none" : fmt::format("{},{}", balance_gain, wheel_gain);
+}
+
+TwrQSchedule ParseTwrQSchedule(std::string_view text, std::string_view field) {
+  if (text == "none") return {};
+  const auto number = [&](std::string_view part) {
+    double v = std::nan("");
+    const auto [end, ec] = std::from_chars(part.data(), part.data() + part.size(), v);
+    if (part.empty() || ec != std::errc() || end != part.data() + part.size())
+      throw InputError(std::string(field),
+                       fmt::format("'{}' is not none, B or B,W (gains per rad^2)", text));
+    return v;
+  };
+  TwrQSchedule s;
+  const std::size_t comma = text.find(',');
+  s.balance_gain = number(text.substr(0, comma));
+  if (comma != std::string_view::npos) s.wheel_gain = number(text.substr(comma + 1));
+  if (std::string why; !s.IsValid(&why)) throw InputError(std::string(field), why);
+  return s;
+}
+
+WeightSchedule TwrWeightSchedule(const TwrQSchedule& schedule, const TwrWeights& weights,
+                                 WeightSchedule then) {
+  if (std::string why; !schedule.IsValid(&why)) throw InputError("q-schedule", why);
+  if (schedule.IsConstant()) return then;
+  const Eigen::VectorXd q = weights.Q;
+  return [schedule, q, then = std::move(then)](const ConstVecRef& x, MatRef Q, MatRef R) {
+    const double x3_sq = x(2) * x(2);
+    const double balance = std::max(0.0, 1.0 + schedule.balance_gain * x3_sq);
+    const double wheel = std::max(0.0, 1.0 + schedule.wheel_gain * x3_sq);
+    for (Eigen::Index i : {0, 1, 4}) Q(i, i) = q(i) * wheel;
+    for (Eigen::Index i : {2, 3}) Q(i, i) = q(i) * balance;
+    if (then) then(x, Q, R);
+  };
+}
+
 ControllerKind ParseControllerKind(std::string_view name) {
   if (name == "loc") return ControllerKind::kLoc;
   if (name == "nfoc") return ControllerKind::kNfoc;
@@ -31,7 +85,8 @@ const char* ToString(ControllerKind kind) {
 }
 
 ControllerDesign DesignTwrController(ControllerKind kind, const TwrModel& model,
-                                     const TwrWeights& weights, const CareOptions& options) {
+                                     const TwrWeights& weights, const CareOptions& options,
+                                     const TwrQSchedule& schedule) {
   weights.Validate();
   const Eigen::MatrixXd Q = weights.Q.asDiagonal();
   const Eigen::MatrixXd R = weights.R.asDiagonal();
@@ -45,7 +100,8 @@ ControllerDesign DesignTwrController(ControllerKind kind, const TwrModel& model,
       design.controller = std::make_unique<LinearController>(lqr.K, lqr.summary, "loc");
     return design;
   }
-  auto nfoc = std::make_unique<NfocController>(model, Q, R, options);
+  auto nfoc =
+      std::make_unique<NfocController>(model, Q, R, options, TwrWeightSchedule(schedule, weights));
   design.summary = nfoc->UpdateGain(Eigen::VectorXd::Zero(TwrModel::kStates));
   if (design.summary.IsUsable()) design.controller = std::move(nfoc);
   return design;

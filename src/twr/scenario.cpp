@@ -52,6 +52,14 @@ void TwrScenario::Validate() const {
   design.Resolve();
   if (plant) plant->Resolve();
   weights.Validate();
+  if (std::string why; !sdc.IsValid(&why)) throw InputError("sdc", why);
+  if (std::string why; !q_schedule.IsValid(&why)) throw InputError("q-schedule", why);
+  if (controller != ControllerKind::kNfoc && !sdc.IsPaper())
+    throw InputError("sdc",
+                     "applies to the NFOC controller only (LOC is designed at the origin, "
+                     "where every SDC is the Jacobian)");
+  if (controller != ControllerKind::kNfoc && !q_schedule.IsConstant())
+    throw InputError("q-schedule", "applies to the NFOC controller only");
   if (saturation_V) internal::RequirePositive("saturation", *saturation_V);
   internal::RequirePositive("Ra", Ra);
   if (std::string why; !care.IsValid(&why)) throw InputError("CareOptions", why);
@@ -101,7 +109,10 @@ std::string TwrScenario::Describe() const {
       sensing ? fmt::format(", {} sensors, {} estimator", ToString(sensing->sensors),
                             ToString(sensing->estimator))
               : std::string();
-  return fmt::format("{}, {}{}{}{}", ToString(controller), sat, discrete, sensed,
+  std::string sdc_text;
+  if (!sdc.IsPaper()) sdc_text += fmt::format(", SDC {}", sdc.ToString());
+  if (!q_schedule.IsConstant()) sdc_text += fmt::format(", Q(x) {}", q_schedule.ToString());
+  return fmt::format("{}, {}{}{}{}{}", ToString(controller), sat, sdc_text, discrete, sensed,
                      plant ? ", run on a different robot than designed on" : "");
 }
 
@@ -147,7 +158,7 @@ std::unique_ptr<TwrExperiment> TwrExperiment::BuildDesign(const TwrScenario& s, 
   s.Validate();
   std::unique_ptr<TwrExperiment> e(new TwrExperiment());
   e->scenario_ = s;
-  e->design_model_ = std::make_unique<TwrModel>(s.design.Resolve());
+  e->design_model_ = std::make_unique<TwrModel>(s.design.Resolve(), s.sdc);
   e->plant_model_ = std::make_unique<TwrModel>(s.plant ? s.plant->Resolve() : s.design.Resolve());
   e->design_plant_ = e->design_model_.get();
   e->sim_plant_ = e->plant_model_.get();
@@ -176,7 +187,8 @@ std::unique_ptr<TwrExperiment> TwrExperiment::BuildDesign(const TwrScenario& s, 
   if (!augmented && s.nfoc_design == NfocDesign::kDiscrete) {  // NFOC (Validate)
     auto nfoc = std::make_unique<DiscreteSdreController>(
         *e->design_model_, Eigen::MatrixXd(s.weights.Q.asDiagonal()),
-        Eigen::MatrixXd(s.weights.R.asDiagonal()), s.control_period);
+        Eigen::MatrixXd(s.weights.R.asDiagonal()), s.control_period, DareOptions{},
+        TwrWeightSchedule(s.q_schedule, s.weights));
     const CareSummary& at_origin = DiscreteDesignAtOrigin(*nfoc, TwrModel::kStates);
     if (!at_origin.IsUsable()) return fail(at_origin);
     if (why) *why = at_origin;
@@ -187,7 +199,8 @@ std::unique_ptr<TwrExperiment> TwrExperiment::BuildDesign(const TwrScenario& s, 
     return e;
   }
   if (!augmented) {
-    ControllerDesign d = DesignTwrController(s.controller, *e->design_model_, s.weights, s.care);
+    ControllerDesign d =
+        DesignTwrController(s.controller, *e->design_model_, s.weights, s.care, s.q_schedule);
     if (!d.controller) return fail(d.summary);
     if (why) *why = d.summary;
     e->controller_ = s.saturation_V ? std::make_unique<ClippedController>(std::move(d.controller),
@@ -222,17 +235,18 @@ std::unique_ptr<TwrExperiment> TwrExperiment::BuildDesign(const TwrScenario& s, 
     return e;
   }
   if (s.nfoc_design == NfocDesign::kDiscrete) {
-    auto nfoc = std::make_unique<DiscreteSdreController>(*e->design_aug_, Qc, Ra, s.control_period,
-                                                         DareOptions{},
-                                                         AugmentedWeightSchedule(sat, R11, s.qc));
+    auto nfoc = std::make_unique<DiscreteSdreController>(
+        *e->design_aug_, Qc, Ra, s.control_period, DareOptions{},
+        TwrWeightSchedule(s.q_schedule, s.weights, AugmentedWeightSchedule(sat, R11, s.qc)));
     const CareSummary& at_origin = DiscreteDesignAtOrigin(*nfoc, 6);
     if (!at_origin.IsUsable()) return fail(at_origin);
     if (why) *why = at_origin;
     e->controller_ = std::move(nfoc);
     return e;
   }
-  auto nfoc = std::make_unique<NfocController>(*e->design_aug_, Qc, Ra, s.care,
-                                               AugmentedWeightSchedule(sat, R11, s.qc));
+  auto nfoc = std::make_unique<NfocController>(
+      *e->design_aug_, Qc, Ra, s.care,
+      TwrWeightSchedule(s.q_schedule, s.weights, AugmentedWeightSchedule(sat, R11, s.qc)));
   nfoc->set_precision(s.precision);
   const CareSummary& at_origin = nfoc->UpdateGain(origin);
   if (!at_origin.IsUsable()) return fail(at_origin);

@@ -30,6 +30,7 @@ struct ControllabilityFigureSpec {
   /// Voltage limit lambda of the augmented model (Eq. 17); the 5-state model (Eq. 3) when absent.
   std::optional<double> saturation_V;
   RobotSpec robot = Ev3Spec();
+  TwrSdc sdc;          ///< the factorisation mapped, and the run's NFOC design
   TwrWeights weights;  ///< of the controller of the run
   /// Axes (GridAxis::Fixed for a cross-section; x6 only with saturation_V), the relative rank
   /// tolerance and the workers.

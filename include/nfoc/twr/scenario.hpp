@@ -47,6 +47,10 @@ struct TwrScenario {
   RobotSpec design = Ev3Spec();    ///< the robot the controller is designed on
   std::optional<RobotSpec> plant;  ///< the robot it runs on; the design robot when empty
   TwrWeights weights;
+  /// NFOC only: the SDC factorisation of the design model (the paper's by default) and a
+  /// state-dependent Q(x) (constant by default). The plant's dynamics do not depend on either.
+  TwrSdc sdc;
+  TwrQSchedule q_schedule;
   std::optional<double> saturation_V;  ///< motor voltage limit lambda; none = unlimited
   SaturationModel saturation_model = SaturationModel::kAugmented;  ///< NFOC is always augmented
   QcReading qc = QcReading::kPrinted;
@@ -73,7 +77,7 @@ struct TwrScenario {
 
   /// @throws InputError naming the field.
   void Validate() const;
-  /// One line: "nfoc, 48 V (augmented, Q_c printed), design ev3 / plant uncertain".
+  /// One line: "nfoc, 48 V (augmented, Q_c printed), SDC alpha:0.5, design ev3 / plant uncertain".
   std::string Describe() const;
 };
 
