@@ -18,5 +18,6 @@ Command AddReproduce(CLI::App& app);
 Command AddMontecarlo(CLI::App& app);
 Command AddBasin(CLI::App& app);
 Command AddBound(CLI::App& app);
+Command AddSdc(CLI::App& app);
 
 }  // namespace nfoc::cli

@@ -49,6 +49,7 @@ int main(int argc, char** argv) {
   add(AddMontecarlo(app));
   add(AddBasin(app));
   add(AddBound(app));
+  add(AddSdc(app));
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

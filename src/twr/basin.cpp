@@ -147,13 +147,7 @@ std::optional<double> PaperRangeDeg(const TwrScenario& s) {
   return std::nullopt;
 }
 
-std::string WriteBasin(const BasinMap& map, const std::string& dir) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) throw InputError("out", fmt::format("cannot create '{}': {}", dir, ec.message()));
-  WriteFileAtomically((fs::path(dir) / "basin.csv").string(), BasinCsv(map), "out");
-
-  // gnuplot's image format: scanlines along pitch, a blank line between pitch-rate rows.
+std::string BasinGridDat(const BasinMap& map) {
   // Value: settle time for a stable run, -1 for an unstable one (drawn in grey).
   const BasinOptions& o = map.options;
   std::string grid;
@@ -165,8 +159,17 @@ std::string WriteBasin(const BasinMap& map, const std::string& dir) {
     }
     grid += "\n";
   }
-  WriteFileAtomically((fs::path(dir) / "basin_grid.dat").string(), grid, "out");
+  return grid;
+}
 
+std::string WriteBasin(const BasinMap& map, const std::string& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw InputError("out", fmt::format("cannot create '{}': {}", dir, ec.message()));
+  WriteFileAtomically((fs::path(dir) / "basin.csv").string(), BasinCsv(map), "out");
+  WriteFileAtomically((fs::path(dir) / "basin_grid.dat").string(), BasinGridDat(map), "out");
+
+  const BasinOptions& o = map.options;
   const double tmax = o.run.sim.duration;
   std::string marks;
   if (const auto range = PaperRangeDeg(o.scenario))

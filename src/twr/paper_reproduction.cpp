@@ -18,6 +18,7 @@
 #include "nfoc/twr/range.hpp"
 #include "nfoc/twr/report.hpp"
 #include "nfoc/twr/scenario.hpp"
+#include "nfoc/twr/sdc_search.hpp"
 #include "real_ev3.hpp"
 
 namespace nfoc {
@@ -345,7 +346,8 @@ Claim Peak(const std::string& id, const std::string& section, const std::string&
 
 // Issue 20: every controller against the largest pitch any voltage history recovers. The
 // bound's NLPs cost seconds; the controllers' range searches are what --quick makes coarse.
-void MeasureAgainstBound(ReproduceReport& rep, const ReproduceOptions& o) {
+std::vector<BoundComparisonRow> MeasureAgainstBound(ReproduceReport& rep,
+                                                    const ReproduceOptions& o) {
   BoundComparisonOptions b;
   b.threads = o.threads;
   // --quick: the paper's two limits (EV3 and Maxon) and none; the full report all six.
@@ -430,6 +432,72 @@ void MeasureAgainstBound(ReproduceReport& rep, const ReproduceOptions& o) {
   claim.outcome = ClaimOutcome::kOursOnly;
   claim.figures = {"bound_comparison"};
   rep.claims.push_back(std::move(claim));
+  return c.rows;
+}
+
+// Issue 20, item 3: NFOC's own freedom (the SDC blend alpha and a Q(x) schedule) searched for the
+// largest range at each limit, against the bounds just computed.
+void MeasureSdcFamilies(ReproduceReport& rep, const ReproduceOptions& o,
+                        const std::vector<BoundComparisonRow>& bounds) {
+  SdcSearchOptions so;
+  so.threads = o.threads;
+  so.range_resolution_deg = o.quick ? 1.0 : 0.1;
+  so.range_scan_step_deg = o.quick ? 5.0 : 2.5;
+  so.basin_pitch_points = so.basin_rate_points = o.quick ? 21 : 41;
+  const auto t0 = std::chrono::steady_clock::now();
+  const SdcSearch s = SearchSdcFamilies(so, bounds);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const std::string problem = WriteSdcSearch(s, o.out_dir);
+  if (problem.empty()) {
+    for (const char* f : {"sdc_search.png", "sdc_search.svg"}) rep.figures.push_back(f);
+    if (s.paper_basin)
+      for (const char* f : {"sdc_basins.png", "sdc_basins.svg"}) rep.figures.push_back(f);
+  } else {
+    rep.warnings.push_back("sdc_search: " + problem);
+  }
+  ReportTable t;
+  t.id = "sdc";
+  t.title = "SDC choices against the bound: how much of the gap NFOC's own freedom closes";
+  std::string alphas;
+  for (double a : so.alphas) alphas += fmt::format("{}{:g}", alphas.empty() ? "" : ", ", a);
+  std::string schedules;
+  for (const TwrQSchedule& q : so.q_schedules)
+    schedules +=
+        fmt::format("{}({:g}, {:g})", schedules.empty() ? "" : ", ", q.balance_gain, q.wheel_gain);
+  t.note = fmt::format(
+      "NFOC's A(x) blends the two factorisations of Eq. (3) (`--sdc alpha:A`: the share A of the "
+      "centripetal terms x4^2 sin x3 in the pitch-rate column as printed, 1 - A in the pitch "
+      "column); alpha in {{{}}} with Q constant, then at each limit's best alpha the Q(x) "
+      "schedules "
+      "(balance gain B, wheel gain W) in {{{}}} (`--q-schedule B,W`: q33, q44 times 1 + B x3^2, "
+      "q11, q22, q55 times 1 + W x3^2). Ranges: `nfoc range --sdc ... --q-schedule ...` at dt "
+      "{:g} s, resolution {:g} deg, scan every {:g} deg to {:g} deg; under a limit Q_c's {} "
+      "reading (the printed one winds x6 up and costs 20-300 times as much per range). Gap closed "
+      "= (best - paper's) / (bound - paper's); against a bound that is only a lower estimate "
+      "(unlimited: every pitch to the search's end recoverable) it is an upper estimate. This "
+      "section took {:.0f} s.",
+      alphas, schedules, so.dt, so.range_resolution_deg, so.range_scan_step_deg, so.range_hi_deg,
+      ToString(so.qc), seconds);
+  t.header = {"lambda", "bound",         "paper's SDC", "range by alpha (Q constant)",
+              "best",   "best's choice", "gap closed"};
+  t.figures = {"sdc_search"};
+  if (s.paper_basin) t.figures.push_back("sdc_basins");
+  for (const SdcSearchRow& r : s.rows) {
+    std::string by_alpha;
+    for (const SdcCandidate& c : r.alphas)
+      by_alpha += fmt::format("{}{:g}: {}", by_alpha.empty() ? "" : "; ", c.sdc.alpha,
+                              Deg(c.range.last_stable_deg));
+    const bool lower = r.bound_is_lower_estimate;
+    t.rows.push_back(
+        {r.lambda_V ? fmt::format("{:g} V", *r.lambda_V) : "unlimited",
+         r.bound_deg ? fmt::format("{}{:.2f} deg", lower ? ">= " : "", *r.bound_deg) : "none",
+         Deg(r.paper.range.last_stable_deg), by_alpha, Deg(r.best.range.last_stable_deg),
+         r.best.Describe(),
+         r.gap_closed ? fmt::format("{}{:.0f} %", lower ? "<= " : "", 100.0 * *r.gap_closed)
+                      : "-"});
+  }
+  rep.tables.push_back(std::move(t));
 }
 
 }  // namespace
@@ -811,7 +879,7 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
   // Right after the uncertain-robot ranges: each run in parallel inside, so one after the other.
   rep.claims.push_back(MeasureMonteCarlo(ControllerKind::kLoc, 36.4, o));
   rep.claims.push_back(MeasureMonteCarlo(ControllerKind::kNfoc, 77.6, o));
-  MeasureAgainstBound(rep, o);
+  MeasureSdcFamilies(rep, o, MeasureAgainstBound(rep, o));
   {
     internal::RealEv3Section ev3 = internal::MeasureRealEv3(o);
     rep.claims.insert(rep.claims.end(), ev3.claims.begin(), ev3.claims.end());

@@ -75,4 +75,54 @@ nlohmann::json BasinJson(const BasinMap& map, const RunNumerics& numerics) {
   return j;
 }
 
+namespace {
+
+nlohmann::json CandidateJson(const SdcCandidate& c) {
+  nlohmann::json j;
+  j["sdc"] = c.sdc.ToString();
+  j["alpha"] = c.sdc.alpha;
+  j["q_schedule"] = {{"balance_gain", c.q_schedule.balance_gain},
+                     {"wheel_gain", c.q_schedule.wheel_gain}};
+  j["last_stable_deg"] = NumberOrNull(c.range.last_stable_deg);
+  j["first_unstable_deg"] = NumberOrNull(c.range.first_unstable_deg);
+  j["failure_verdict"] = c.range.failure_verdict;
+  j["runs"] = c.range.probes.size();
+  return j;
+}
+
+}  // namespace
+
+nlohmann::json SdcSearchJson(const SdcSearch& s) {
+  nlohmann::json j;
+  const SdcSearchOptions& o = s.options;
+  j["options"] = {{"qc", ToString(o.qc)},
+                  {"dt", o.dt},
+                  {"resolution_deg", o.range_resolution_deg},
+                  {"scan_step_deg", o.range_scan_step_deg},
+                  {"hi_deg", o.range_hi_deg}};
+  nlohmann::json rows = nlohmann::json::array();
+  for (const SdcSearchRow& r : s.rows) {
+    nlohmann::json row;
+    row["saturation_V"] = NumberOrNull(r.lambda_V);
+    row["bound_deg"] = NumberOrNull(r.bound_deg);
+    row["bound_is_lower_estimate"] = r.bound_is_lower_estimate;
+    row["paper"] = CandidateJson(r.paper);
+    row["best"] = CandidateJson(r.best);
+    row["gap_closed"] = NumberOrNull(r.gap_closed);
+    nlohmann::json alphas = nlohmann::json::array(), schedules = nlohmann::json::array();
+    for (const SdcCandidate& c : r.alphas) alphas.push_back(CandidateJson(c));
+    for (const SdcCandidate& c : r.schedules) schedules.push_back(CandidateJson(c));
+    row["alphas"] = alphas;
+    row["schedules"] = schedules;
+    rows.push_back(row);
+  }
+  j["limits"] = rows;
+  if (s.basin_row && s.paper_basin && s.best_basin)
+    j["basins"] = {{"saturation_V", NumberOrNull(s.rows[*s.basin_row].lambda_V)},
+                   {"paper_stable_cells", s.paper_basin->StableCount()},
+                   {"best_stable_cells", s.best_basin->StableCount()},
+                   {"cells", s.paper_basin->size()}};
+  return j;
+}
+
 }  // namespace nfoc

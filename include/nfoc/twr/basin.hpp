@@ -75,6 +75,10 @@ std::string BasinCsv(const BasinMap& map);
 /// 65.7 unsaturated; at 48 V NFOC 88.0, LOC 56.3.
 std::optional<double> PaperRangeDeg(const TwrScenario& scenario);
 
+/// gnuplot's image data for the map: "pitch rate value" lines, scanlines along pitch, a blank
+/// line between pitch-rate rows; the value is the settle time of a stable run, -1 otherwise.
+std::string BasinGridDat(const BasinMap& map);
+
 /// Writes basin.csv, basin_grid.dat and the figure basin.png / basin.svg into @p dir. Returns
 /// the figure's problem, if any (the data is written regardless).
 /// @throws InputError("out", ...) when the directory cannot be created or written.

@@ -13,6 +13,7 @@
 #include "nfoc/twr/range.hpp"
 #include "nfoc/twr/run.hpp"
 #include "nfoc/twr/scenario.hpp"
+#include "nfoc/twr/sdc_search.hpp"
 
 namespace nfoc {
 
@@ -42,5 +43,10 @@ nlohmann::json RangeLadderJson(const RangeLadderResult& r, const TwrScenario& sc
 /// RunNumericsJson(@p numerics). @p numerics is the cells' total, passed in because a map
 /// gathered from several processes carries its cells' outcomes but not their counts.
 nlohmann::json BasinJson(const BasinMap& map, const RunNumerics& numerics);
+
+/// The SDC search, as `nfoc sdc --json`: options, and per limit (saturation_V, null unlimited)
+/// bound_deg, bound_is_lower_estimate, paper and best (each sdc, q_schedule, last_stable_deg,
+/// first_unstable_deg, runs), gap_closed, and every candidate by stage.
+nlohmann::json SdcSearchJson(const SdcSearch& search);
 
 }  // namespace nfoc
