@@ -148,13 +148,15 @@ Fields g m R M H L Jw Jpsi Jm Rm Kb Kt n fm fw; L, Jw, Jpsi None derive by Yamam
 
   py::class_<TwrModel, SdcPlant>(m, "TwrModel", R"doc(Eq. (3): x = [theta, theta_dot, psi, psi_dot,
 integral of theta], u = the two motor voltages [V].)doc")
-      .def(py::init([](const std::variant<RobotSpec, RobotParameters>& p) {
+      .def(py::init([](const std::variant<RobotSpec, RobotParameters>& p, const std::string& sdc) {
              const RobotParameters r = std::holds_alternative<RobotSpec>(p)
                                            ? std::get<RobotSpec>(p).Resolve()
                                            : std::get<RobotParameters>(p);
-             return std::make_unique<TwrModel>(r);
+             return std::make_unique<TwrModel>(r, ParseTwrSdc(sdc));
            }),
-           py::arg("params"))
+           py::arg("params"), py::arg("sdc") = "paper",
+           "sdc: the factorisation A(x) returns, 'paper', 'pitch' or 'alpha:A' (A in [0, 1])")
+      .def_property_readonly("sdc", [](const TwrModel& m) { return m.sdc().ToString(); })
       .def(
           "linearised",
           [](const TwrModel& model) {
@@ -198,15 +200,17 @@ saturation phi of limit lambda. Works on any plant, Python ones included.)doc")
   py::class_<TwrScenario>(m, "Scenario", R"doc(One experiment of Section 4.
 
 Scenario(controller='nfoc', params='ev3', *, plant=None, uncertain=False, Q=None, R=None,
-saturation=None, saturation_model='augmented', qc='printed', precision='auto'):
-designed on params, run on plant (default the same robot; uncertain=True is Section 4.3's
+saturation=None, saturation_model='augmented', qc='printed', precision='auto', sdc='paper',
+q_schedule='none'): designed on params, run on plant (default the same robot; uncertain=True is Section 4.3's
 robustness test). Q (5) and R (2) are diagonals (default {20, 1, 1, 1, 5} and {10, 10});
-saturation in volts, or 'ev3' (8.3 V), 'maxon' (48 V).)doc")
+saturation in volts, or 'ev3' (8.3 V), 'maxon' (48 V). NFOC only: sdc 'paper', 'pitch' or
+'alpha:A', and q_schedule 'none' or 'B,W' (issue 20; see `nfoc range --help`).)doc")
       .def(py::init([](const std::string& controller, const RobotArg& design,
                        std::optional<RobotArg> plant, bool uncertain, py::object Q, py::object R,
                        std::optional<std::variant<double, std::string>> saturation,
                        const std::string& saturation_model, const std::string& qc,
-                       const std::string& precision) {
+                       const std::string& precision, const std::string& sdc,
+                       const std::string& q_schedule) {
              TwrScenario s;
              s.controller = ParseControllerKind(controller);
              s.design = Robot(design);
@@ -219,6 +223,8 @@ saturation in volts, or 'ev3' (8.3 V), 'maxon' (48 V).)doc")
              s.saturation_model = ParseSaturationModel(saturation_model);
              s.qc = ParseQcReading(qc);
              s.precision = ParsePrecision(precision);
+             s.sdc = ParseTwrSdc(sdc);
+             s.q_schedule = ParseTwrQSchedule(q_schedule);
              s.Validate();
              return s;
            }),
@@ -226,7 +232,7 @@ saturation in volts, or 'ev3' (8.3 V), 'maxon' (48 V).)doc")
            py::arg("plant") = py::none(), py::arg("uncertain") = false, py::arg("Q") = py::none(),
            py::arg("R") = py::none(), py::arg("saturation") = py::none(),
            py::arg("saturation_model") = "augmented", py::arg("qc") = "printed",
-           py::arg("precision") = "auto")
+           py::arg("precision") = "auto", py::arg("sdc") = "paper", py::arg("q_schedule") = "none")
       .def("describe", &TwrScenario::Describe)
       .def("__repr__",
            [](const TwrScenario& s) { return "<nfoc.twr.Scenario " + s.Describe() + ">"; });

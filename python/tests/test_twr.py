@@ -172,3 +172,29 @@ def test_bad_scenario_input_names_the_field():
     with pytest.raises(nfoc.InputError) as e:
         twr.range(twr.Scenario("loc"), dt=None, min_dt=0.0)
     assert e.value.field == "min_dt"
+
+
+def test_sdc_family_reaches_python():
+    # Every SDC factorises the same f (the C++ suite checks 2000 states; here one, to 1e-12 of
+    # the largest term); the pitch column's A(x) differs from the paper's away from upright.
+    x = np.array([0.2, -1.0, 0.7, 3.0, 0.1])
+    u = np.array([2.0, -1.0])
+    paper, pitch = twr.TwrModel(twr.preset()), twr.TwrModel(twr.preset(), sdc="pitch")
+    assert pitch.sdc == "pitch" and paper.sdc == "paper"
+    (A1, B1), (A0, B0) = paper.factorise(x), pitch.factorise(x)
+    f = paper.dynamics(x, u)
+    for A, B in ((A1, B1), (A0, B0)):
+        scale = (np.abs(A) @ np.abs(x) + np.abs(B) @ np.abs(u)).max()
+        assert np.abs(A @ x + B @ u - f).max() <= 1e-12 * scale
+    assert np.abs(A1 - A0).max() > 1e-3
+    s = twr.Scenario("nfoc", sdc="alpha:0.5", q_schedule="1,-0.1")
+    assert "SDC alpha:0.5" in s.describe() and "Q(x) 1,-0.1" in s.describe()
+    with pytest.raises(nfoc.InputError) as e:
+        twr.Scenario("nfoc", sdc="alpha:2")
+    assert e.value.field == "sdc"
+    with pytest.raises(nfoc.InputError) as e:
+        twr.Scenario("loc", sdc="pitch")
+    assert e.value.field == "sdc"
+    with pytest.raises(nfoc.InputError) as e:
+        twr.Scenario("nfoc", q_schedule="x")
+    assert e.value.field == "q-schedule"

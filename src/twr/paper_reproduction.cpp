@@ -498,6 +498,40 @@ void MeasureSdcFamilies(ReproduceReport& rep, const ReproduceOptions& o,
                       : "-"});
   }
   rep.tables.push_back(std::move(t));
+
+  // One line for the claims table: what the freedom buys at each limit, and that the best
+  // choice, like every controller, stays below the bound.
+  Claim claim;
+  claim.id = "sdc-gap";
+  claim.section = "issue 20";
+  claim.claim = "Share of the gap to the recovery bound closed by NFOC's best SDC and Q(x)";
+  claim.paper = "- (the paper uses one SDC)";
+  std::vector<std::string> parts, beyond;
+  for (const SdcSearchRow& r : s.rows) {
+    const std::string where = r.lambda_V ? fmt::format("{:g} V", *r.lambda_V) : "unlimited";
+    parts.push_back(fmt::format(
+        "{} {} -> {}{}", where, Deg(r.paper.range.last_stable_deg),
+        Deg(r.best.range.last_stable_deg),
+        r.gap_closed ? fmt::format(" ({}{:.0f} %)", r.bound_is_lower_estimate ? "<= " : "",
+                                   100.0 * *r.gap_closed)
+                     : std::string()));
+    if (r.bound_deg && !r.bound_is_lower_estimate && r.best.range.last_stable_deg &&
+        *r.best.range.last_stable_deg >
+            *r.bound_deg + so.range_resolution_deg + BoundComparisonOptions{}.bound_resolution_deg)
+      beyond.push_back(where);
+  }
+  claim.ours = fmt::format("{}", fmt::join(parts, "; "));
+  claim.settings = "the table 'SDC choices against the bound'";
+  claim.verdict = beyond.empty()
+                      ? "ours only; every best choice stays below the bound"
+                      : fmt::format(
+                            "the best choice exceeds the bound at {}: a wrong bound (a local NLP "
+                            "optimum) or a controller beyond the limit",
+                            fmt::join(beyond, ", "));
+  claim.outcome = ClaimOutcome::kOursOnly;
+  claim.figures = {"sdc_search"};
+  if (s.paper_basin) claim.figures.push_back("sdc_basins");
+  rep.claims.push_back(std::move(claim));
 }
 
 }  // namespace
