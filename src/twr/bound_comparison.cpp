@@ -116,10 +116,7 @@ BoundComparison CompareWithBound(const BoundComparisonOptions& o) {
         search.hi_deg = o.range_hi_deg;
         search.resolution_deg = o.range_resolution_deg;
         search.scan_step_deg = o.range_scan_step_deg;
-        search.parallel.threads = 1;
-        TwrRunOptions run;
-        run.sim.dt = e.dt;
-        e.range = FindStabilisationLimit(MakeTwrProbe(e.scenario, run, 1), search);
+        e.range = FindStabilisationLimitSerial(e.scenario, e.dt, search);
       },
       outer);
   for (Job& j : jobs) {

@@ -32,6 +32,14 @@ StabilityProbe MakeTwrProbe(const TwrScenario& scenario, const TwrRunOptions& ru
   };
 }
 
+RangeResult FindStabilisationLimitSerial(const TwrScenario& scenario, double dt,
+                                         RangeSearchOptions search) {
+  search.parallel.threads = 1;
+  TwrRunOptions run;
+  run.sim.dt = dt;
+  return FindStabilisationLimit(MakeTwrProbe(scenario, run, 1), search);
+}
+
 RangeLadderResult FindStabilisationLimitOverSteps(const TwrScenario& scenario,
                                                   const TwrRunOptions& run,
                                                   const RangeSearchOptions& options,

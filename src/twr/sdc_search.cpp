@@ -96,12 +96,8 @@ void RunRanges(const SdcSearchOptions& o,
         search.hi_deg = o.range_hi_deg;
         search.resolution_deg = o.range_resolution_deg;
         search.scan_step_deg = o.range_scan_step_deg;
-        search.parallel.threads = 1;
-        TwrRunOptions run;
-        run.sim.dt = o.dt;
         SdcCandidate& c = *jobs[j].second;
-        c.range =
-            FindStabilisationLimit(MakeTwrProbe(Scenario(o, jobs[j].first, c), run, 1), search);
+        c.range = FindStabilisationLimitSerial(Scenario(o, jobs[j].first, c), o.dt, search);
       },
       outer);
 }

@@ -16,6 +16,11 @@ namespace nfoc {
 StabilityProbe MakeTwrProbe(const TwrScenario& scenario, const TwrRunOptions& run,
                             unsigned workers);
 
+/// One search at one RK4 step @p dt on the calling thread (search.parallel is ignored): for
+/// sweeps that run many searches side by side, each answer independent of the thread count.
+RangeResult FindStabilisationLimitSerial(const TwrScenario& scenario, double dt,
+                                         RangeSearchOptions search);
+
 /// One rung of the step ladder.
 struct RangeAtStep {
   double dt = 0.0;
