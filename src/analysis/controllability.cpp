@@ -12,11 +12,19 @@
 
 namespace nfoc {
 
+bool ControllabilityOptions::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (FieldError e = internal::CheckFinite("relative_tolerance", relative_tolerance)) return e;
+    if (!(relative_tolerance > 0.0 && relative_tolerance < 1.0))
+      return FieldError{"relative_tolerance",
+                        fmt::format("must be in (0, 1), got {:g}", relative_tolerance)};
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
 void ControllabilityOptions::Validate() const {
-  internal::RequireFinite("relative_tolerance", relative_tolerance);
-  if (!(relative_tolerance > 0.0 && relative_tolerance < 1.0))
-    throw InputError("relative_tolerance",
-                     fmt::format("must be in (0, 1), got {:g}", relative_tolerance));
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 double MatlabEps(double x) {

@@ -24,7 +24,7 @@ DiscreteSdreController::DiscreteSdreController(const SdcPlant& plant, Eigen::Mat
   internal::RequireSize("R", R_, m, m);
   internal::RequirePositive("period", T_);
   internal::RequireFinite("period", T_);
-  if (std::string why; !options_.IsValid(&why)) throw InputError("DareOptions", why);
+  options_.Validate();
 }
 
 bool DiscreteSdreController::Compute(const ConstVecRef& x, VecRef u) {

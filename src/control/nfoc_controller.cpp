@@ -249,7 +249,7 @@ NfocController::NfocController(const SdcPlant& plant, const Eigen::MatrixXd& Q,
       fast_(internal::MakeFastCarePath(plant.state_dim(), plant.input_dim())) {
   internal::RequireSize("Q", Q_, plant.state_dim(), plant.state_dim());
   internal::RequireSize("R", R_, plant.input_dim(), plant.input_dim());
-  if (std::string why; !options_.IsValid(&why)) throw InputError("CareOptions", why);
+  options_.Validate();
   weights_symmetric_ = internal::IsSymmetric(Q_) && internal::IsSymmetric(R_);
 }
 
@@ -289,13 +289,23 @@ bool NfocController::TryFixedSizeUpdate() {
   return true;
 }
 
+bool WarmStartOptions::IsValid(std::string* why) const {
+  std::string bad;
+  if (!(residual_tolerance > 0.0 && residual_tolerance < 1.0))
+    bad = fmt::format("residual_tolerance must be in (0, 1), got {}", residual_tolerance);
+  else if (max_iterations < 1 || max_iterations > 20)
+    bad = fmt::format("max_iterations must be in [1, 20], got {}", max_iterations);
+  if (bad.empty()) return true;
+  if (why) *why = std::move(bad);
+  return false;
+}
+
+void WarmStartOptions::Validate() const {
+  if (std::string why; !IsValid(&why)) throw InputError("WarmStartOptions", why);
+}
+
 void NfocController::set_warm_start(const WarmStartOptions& options) {
-  if (!(options.residual_tolerance > 0.0 && options.residual_tolerance < 1.0))
-    throw InputError("WarmStartOptions", fmt::format("residual_tolerance must be in (0, 1), got {}",
-                                                     options.residual_tolerance));
-  if (options.max_iterations < 1 || options.max_iterations > 20)
-    throw InputError("WarmStartOptions", fmt::format("max_iterations must be in [1, 20], got {}",
-                                                     options.max_iterations));
+  options.Validate();
   warm_ = options;
 }
 
@@ -482,7 +492,7 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
 }
 
 void NfocController::set_precision(const PrecisionOptions& options) {
-  if (std::string why; !options.IsValid(&why)) throw InputError("precision", why);
+  options.Validate();
   precision_ = options;
 }
 

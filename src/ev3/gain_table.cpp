@@ -9,12 +9,20 @@
 
 namespace nfoc::ev3 {
 
+bool GainTableOptions::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (FieldError e = internal::CheckPositive("table_pitch", pitch_max_rad)) return e;
+    if (FieldError e = internal::CheckPositive("table_rate", rate_max_rad_s)) return e;
+    if (pitch_nodes < 2 || rate_nodes < 2 || pitch_nodes > 1000 || rate_nodes > 1000)
+      return FieldError{"table_nodes", fmt::format("need 2..1000 nodes each way, got {} x {}",
+                                                   pitch_nodes, rate_nodes)};
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
 void GainTableOptions::Validate() const {
-  internal::RequirePositive("table_pitch", pitch_max_rad);
-  internal::RequirePositive("table_rate", rate_max_rad_s);
-  if (pitch_nodes < 2 || rate_nodes < 2 || pitch_nodes > 1000 || rate_nodes > 1000)
-    throw InputError("table_nodes", fmt::format("need 2..1000 nodes each way, got {} x {}",
-                                                pitch_nodes, rate_nodes));
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 std::unique_ptr<GainTableController> GainTableController::Build(Controller& nfoc,

@@ -63,31 +63,36 @@ class StopGuard {
 
 }  // namespace
 
+bool RuntimeOptions::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (!(period_s >= 1e-5 && period_s <= 1.0))
+      return FieldError{"period", fmt::format("must be in [1e-5, 1] s, got {}", period_s)};
+    if (FieldError e = internal::CheckNonNegative("duration", duration_s)) return e;
+    if (FieldError e = internal::CheckNonNegative("calibration", calibration_s)) return e;
+    if (FieldError e = internal::CheckFinite("pitch", initial_pitch_rad)) return e;
+    if (gyro_sign != 1.0 && gyro_sign != -1.0)
+      return FieldError{"gyro_sign", fmt::format("must be 1 or -1, got {}", gyro_sign)};
+    if (FieldError e = internal::FirstError(estimator)) return e;
+    if (FieldError e = internal::CheckPositive("fall_pitch", fall_pitch_rad)) return e;
+    if (FieldError e = internal::CheckNonNegative("fall_time", fall_time_s)) return e;
+    if (FieldError e = internal::CheckPositive("stale_time", stale_time_s)) return e;
+    if (FieldError e = internal::CheckPositive("startup_window", startup_window_s)) return e;
+    if (!(startup_overrun_fraction >= 0.0 && startup_overrun_fraction <= 1.0))
+      return FieldError{"startup_overrun_fraction",
+                        fmt::format("must be in [0, 1], got {}", startup_overrun_fraction)};
+    if (max_consecutive_overruns < 1)
+      return FieldError{"max_consecutive_overruns",
+                        fmt::format("must be at least 1, got {}", max_consecutive_overruns)};
+    if (FieldError e = internal::CheckFinite("heading_kp", heading_kp_V_per_rad)) return e;
+    if (FieldError e = internal::CheckFinite("heading_kd", heading_kd_V_per_rad_s)) return e;
+    if (FieldError e = internal::CheckPositive("battery_period", battery_period_s)) return e;
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
 void RuntimeOptions::Validate() const {
-  if (!(period_s >= 1e-5 && period_s <= 1.0))
-    throw InputError("period", fmt::format("must be in [1e-5, 1] s, got {}", period_s));
-  internal::RequireNonNegative("duration", duration_s);
-  internal::RequireNonNegative("calibration", calibration_s);
-  internal::RequireFinite("pitch", initial_pitch_rad);
-  if (gyro_sign != 1.0 && gyro_sign != -1.0)
-    throw InputError("gyro_sign", fmt::format("must be 1 or -1, got {}", gyro_sign));
-  if (std::string why; !estimator.IsValid(&why)) {
-    const auto colon = why.find(':');
-    throw InputError(why.substr(0, colon), why.substr(colon + 2));
-  }
-  internal::RequirePositive("fall_pitch", fall_pitch_rad);
-  internal::RequireNonNegative("fall_time", fall_time_s);
-  internal::RequirePositive("stale_time", stale_time_s);
-  internal::RequirePositive("startup_window", startup_window_s);
-  if (!(startup_overrun_fraction >= 0.0 && startup_overrun_fraction <= 1.0))
-    throw InputError("startup_overrun_fraction",
-                     fmt::format("must be in [0, 1], got {}", startup_overrun_fraction));
-  if (max_consecutive_overruns < 1)
-    throw InputError("max_consecutive_overruns",
-                     fmt::format("must be at least 1, got {}", max_consecutive_overruns));
-  internal::RequireFinite("heading_kp", heading_kp_V_per_rad);
-  internal::RequireFinite("heading_kd", heading_kd_V_per_rad_s);
-  internal::RequirePositive("battery_period", battery_period_s);
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 const char* ToString(RunEnd end) {

@@ -23,19 +23,24 @@ GridAxis GridAxis::Fixed(double value) {
   return GridAxis{value, value, 1, Spacing::kLinear};
 }
 
-void GridAxis::Validate(std::string_view field) const {
-  internal::RequireFinite(field, lo);
-  internal::RequireFinite(field, hi);
-  if (fixed()) return;
-  if (count < 2) throw InputError(field, fmt::format("needs N >= 2 points, got {}", count));
+FieldError GridAxis::Check(std::string_view field) const {
+  if (FieldError e = internal::CheckFinite(field, lo)) return e;
+  if (FieldError e = internal::CheckFinite(field, hi)) return e;
+  if (fixed()) return {};
+  const std::string f(field);
+  if (count < 2) return {f, fmt::format("needs N >= 2 points, got {}", count)};
   if (count > kMaxGridAxisCount)
-    throw InputError(field,
-                     fmt::format("N = {} is above the limit of {}", count, kMaxGridAxisCount));
-  if (!(lo < hi)) throw InputError(field, fmt::format("needs A < B, got {:g}:{:g}", lo, hi));
+    return {f, fmt::format("N = {} is above the limit of {}", count, kMaxGridAxisCount)};
+  if (!(lo < hi)) return {f, fmt::format("needs A < B, got {:g}:{:g}", lo, hi)};
   if (spacing == Spacing::kLogSymmetric && !(lo > 0.0))
-    throw InputError(field, fmt::format("a log-symmetric range spans the magnitudes A..B and needs "
-                                        "0 < A, got A = {:g}",
-                                        lo));
+    return {f, fmt::format("a log-symmetric range spans the magnitudes A..B and needs 0 < A, got "
+                           "A = {:g}",
+                           lo)};
+  return {};
+}
+
+void GridAxis::Validate(std::string_view field) const {
+  internal::ThrowIfInvalid(Check(field));
 }
 
 std::vector<double> GridAxis::Values() const {

@@ -11,17 +11,25 @@
 
 namespace nfoc {
 
+bool RangeSearchOptions::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (FieldError e = internal::CheckFinite("lo", lo_deg)) return e;
+    if (FieldError e = internal::CheckFinite("hi", hi_deg)) return e;
+    if (!(hi_deg > lo_deg))
+      return FieldError{"hi", fmt::format("must exceed lo ({} <= {})", hi_deg, lo_deg)};
+    if (FieldError e = internal::CheckPositive("resolution", resolution_deg)) return e;
+    if (FieldError e = internal::CheckPositive("scan_step", scan_step_deg)) return e;
+    if (scan_step_deg < resolution_deg)
+      return FieldError{"scan_step", "must be at least the resolution"};
+    if ((hi_deg - lo_deg) / resolution_deg > 1e7)
+      return FieldError{"resolution", "gives more than 1e7 grid points"};
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
 void RangeSearchOptions::Validate() const {
-  internal::RequireFinite("lo", lo_deg);
-  internal::RequireFinite("hi", hi_deg);
-  if (!(hi_deg > lo_deg))
-    throw InputError("hi", fmt::format("must exceed lo ({} <= {})", hi_deg, lo_deg));
-  internal::RequirePositive("resolution", resolution_deg);
-  internal::RequirePositive("scan_step", scan_step_deg);
-  if (scan_step_deg < resolution_deg)
-    throw InputError("scan_step", "must be at least the resolution");
-  if ((hi_deg - lo_deg) / resolution_deg > 1e7)
-    throw InputError("resolution", "gives more than 1e7 grid points");
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 namespace {

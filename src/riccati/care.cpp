@@ -81,6 +81,10 @@ bool CareOptions::IsValid(std::string* why) const {
   return true;
 }
 
+void CareOptions::Validate() const {
+  if (std::string why; !IsValid(&why)) throw InputError("CareOptions", why);
+}
+
 std::string CareSummary::BriefReport() const {
   // Only what was computed: a failed solve has no residual or closed loop to report.
   std::string out = fmt::format("CARE {} ({})", ToString(status), ToString(method));
@@ -254,7 +258,7 @@ void SolveCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
   if (ws.n() != n || ws.m() != m)
     throw InputError("workspace", fmt::format("sized for n={}, m={}, problem has n={}, m={}",
                                               ws.n(), ws.m(), n, m));
-  if (std::string why; !options.IsValid(&why)) throw InputError("CareOptions", why);
+  options.Validate();
   // Reset in place: clear() and a same-size resize keep their storage.
   summary.status = CareStatus::kNotSolved;
   summary.method = options.method;

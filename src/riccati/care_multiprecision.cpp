@@ -774,7 +774,7 @@ const MultiprecisionCareSummary& MultiprecisionCareSolver::Solve(
     const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
     const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
     const MultiprecisionCareOptions& options) {
-  if (std::string why; !options.IsValid(&why)) throw InputError("MultiprecisionCareOptions", why);
+  options.Validate();
   const Index n = impl_->n_, m = impl_->m_;
   internal::RequireSize("A", A, n, n);
   internal::RequireSize("B", B, n, m);

@@ -73,7 +73,7 @@ DareSolution SolveDare(const Eigen::Ref<const Eigen::MatrixXd>& A,
   internal::RequireSize("B", B, n, m);
   internal::RequireSize("Q", Q, n, n);
   internal::RequireSize("R", R, m, m);
-  if (std::string why; !options.IsValid(&why)) throw InputError("DareOptions", why);
+  options.Validate();
   DareSolution sol;
   DareSummary& summary = sol.summary;
   auto fail = [&](DareStatus status, std::string message) {

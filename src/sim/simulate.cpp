@@ -46,50 +46,60 @@ const char* ToString(RunStatus status) {
   return "unknown";
 }
 
+bool SimulationOptions::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (FieldError e = internal::CheckPositive("dt", dt)) return e;
+    if (FieldError e = internal::CheckPositive("duration", duration)) return e;
+    if (dt > duration)
+      return FieldError{"dt", fmt::format("must not exceed duration ({} > {})", dt, duration)};
+    if (duration / dt > 1e8)
+      return FieldError{"dt",
+                        fmt::format("gives {:.0f} steps; at most 1e8 are allowed", duration / dt)};
+    if (FieldError e = internal::CheckPositive("relative_tolerance", relative_tolerance)) return e;
+    if (FieldError e = internal::CheckPositive("absolute_tolerance", absolute_tolerance)) return e;
+    if (FieldError e = internal::CheckPositive("state_limit", state_limit)) return e;
+    if (FieldError e = internal::CheckPositive("settling_band_fraction", settling_band_fraction))
+      return e;
+    if (settling_band_fraction > 1.0)
+      return FieldError{"settling_band_fraction",
+                        fmt::format("must be at most 1, got {}", settling_band_fraction)};
+    if (!summary_thresholds.empty() && summary_thresholds.size() != summary_rows.size())
+      return FieldError{"summary_thresholds",
+                        fmt::format("has {} entries for {} summary rows", summary_thresholds.size(),
+                                    summary_rows.size())};
+    for (double v : summary_thresholds)
+      if (std::isnan(v)) return FieldError{"summary_thresholds", "must not be NaN"};
+    for (double v : state_limits)
+      if (!(v > 0.0) || std::isinf(v))
+        return FieldError{"state_limits", fmt::format("each must be finite and > 0, got {}", v)};
+    if (!(control_period >= 0.0) || std::isinf(control_period))
+      return FieldError{"control_period",
+                        fmt::format("must be finite and >= 0 (0: none), got {}", control_period)};
+    if (control_period == 0.0) {
+      if (compute_delay) return FieldError{"compute_delay", "needs a control_period > 0"};
+      return {};
+    }
+    if (dt > kMaxSampledDt)
+      return FieldError{"dt", fmt::format("must be at most {} s with a control period, got {}",
+                                          kMaxSampledDt, dt)};
+    if (control_period > duration)
+      return FieldError{"control_period", fmt::format("must not exceed duration ({} > {})",
+                                                      control_period, duration)};
+    // A relative tolerance far above the rounding of T/dt (0.004 / 1e-4 is 40.000000000000007)
+    // and far below any step a user could mean.
+    const double ratio = control_period / dt;
+    if (std::abs(ratio - std::round(ratio)) > 1e-9 * ratio)
+      return FieldError{
+          "control_period",
+          fmt::format("must be a whole multiple of dt = {} s, got {} s ({:.6g} steps)", dt,
+                      control_period, ratio)};
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
 void SimulationOptions::Validate() const {
-  internal::RequirePositive("dt", dt);
-  internal::RequirePositive("duration", duration);
-  if (dt > duration)
-    throw InputError("dt", fmt::format("must not exceed duration ({} > {})", dt, duration));
-  if (duration / dt > 1e8)
-    throw InputError("dt",
-                     fmt::format("gives {:.0f} steps; at most 1e8 are allowed", duration / dt));
-  internal::RequirePositive("relative_tolerance", relative_tolerance);
-  internal::RequirePositive("absolute_tolerance", absolute_tolerance);
-  internal::RequirePositive("state_limit", state_limit);
-  internal::RequirePositive("settling_band_fraction", settling_band_fraction);
-  if (settling_band_fraction > 1.0)
-    throw InputError("settling_band_fraction",
-                     fmt::format("must be at most 1, got {}", settling_band_fraction));
-  if (!summary_thresholds.empty() && summary_thresholds.size() != summary_rows.size())
-    throw InputError("summary_thresholds",
-                     fmt::format("has {} entries for {} summary rows", summary_thresholds.size(),
-                                 summary_rows.size()));
-  for (double v : summary_thresholds)
-    if (std::isnan(v)) throw InputError("summary_thresholds", "must not be NaN");
-  for (double v : state_limits)
-    if (!(v > 0.0) || std::isinf(v))
-      throw InputError("state_limits", fmt::format("each must be finite and > 0, got {}", v));
-  if (!(control_period >= 0.0) || std::isinf(control_period))
-    throw InputError("control_period",
-                     fmt::format("must be finite and >= 0 (0: none), got {}", control_period));
-  if (control_period == 0.0) {
-    if (compute_delay) throw InputError("compute_delay", "needs a control_period > 0");
-    return;
-  }
-  if (dt > kMaxSampledDt)
-    throw InputError(
-        "dt", fmt::format("must be at most {} s with a control period, got {}", kMaxSampledDt, dt));
-  if (control_period > duration)
-    throw InputError("control_period",
-                     fmt::format("must not exceed duration ({} > {})", control_period, duration));
-  // A relative tolerance far above the rounding of T/dt (0.004 / 1e-4 is 40.000000000000007)
-  // and far below any step a user could mean.
-  const double ratio = control_period / dt;
-  if (std::abs(ratio - std::round(ratio)) > 1e-9 * ratio)
-    throw InputError("control_period",
-                     fmt::format("must be a whole multiple of dt = {} s, got {} s ({:.6g} steps)",
-                                 dt, control_period, ratio));
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 void Rk4Step(const SdcPlant& plant, const Eigen::VectorXd& u, double h, Eigen::VectorXd& x,

@@ -18,20 +18,28 @@ namespace nfoc {
 
 namespace fs = std::filesystem;
 
+bool BasinOptions::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (FieldError e = internal::Caught([&] { scenario.Validate(); })) return e;
+    if (FieldError e = pitch_deg.Check("pitch-range")) return e;
+    if (FieldError e = pitch_rate_deg_s.Check("pitch-rate-range")) return e;
+    if (pitch_deg.spacing != GridAxis::Spacing::kLinear ||
+        pitch_rate_deg_s.spacing != GridAxis::Spacing::kLinear)
+      return FieldError{"pitch-range", "basin grids are linear"};
+    if (pitch_deg.count * pitch_rate_deg_s.count > 4000000)
+      return FieldError{"pitch-range", "the grid may have at most 4e6 cells"};
+    if (FieldError e = internal::FirstError(run.sim)) return e;
+    if (FieldError e = internal::FirstError(run.criterion)) return e;
+    // Every grid pitch is a run's start (the axis is linear, so its ends bound it).
+    if (FieldError e = run.criterion.CheckInitialPitch(pitch_deg.lo, "pitch-range")) return e;
+    if (FieldError e = run.criterion.CheckInitialPitch(pitch_deg.hi, "pitch-range")) return e;
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
 void BasinOptions::Validate() const {
-  scenario.Validate();
-  pitch_deg.Validate("pitch-range");
-  pitch_rate_deg_s.Validate("pitch-rate-range");
-  if (pitch_deg.spacing != GridAxis::Spacing::kLinear ||
-      pitch_rate_deg_s.spacing != GridAxis::Spacing::kLinear)
-    throw InputError("pitch-range", "basin grids are linear");
-  if (pitch_deg.count * pitch_rate_deg_s.count > 4000000)
-    throw InputError("pitch-range", "the grid may have at most 4e6 cells");
-  run.sim.Validate();
-  run.criterion.Validate();
-  // Every grid pitch is a run's start (the axis is linear, so its ends bound it).
-  run.criterion.RequireInitialPitch(pitch_deg.lo, "pitch-range");
-  run.criterion.RequireInitialPitch(pitch_deg.hi, "pitch-range");
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 double BasinMap::PitchDeg(std::size_t cell) const {

@@ -67,31 +67,49 @@ LinearRecoveryDynamics TwrLinearRecoveryDynamics(const TwrModel& model) {
   return LinearRecoveryDynamics(A, b);
 }
 
+bool TwrRecoveryBox::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    const double w[3] = {wheel_rate_deg_s, pitch_deg, pitch_rate_deg_s};
+    const char* names[3] = {"wheel rate", "pitch", "pitch rate"};
+    for (int i = 0; i < 3; ++i)
+      if (!(w[i] > 0.0) || !std::isfinite(w[i]))
+        return FieldError{"box", fmt::format("the {} half-width must be positive and finite, is {}",
+                                             names[i], w[i])};
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
 void TwrRecoveryBox::Validate() const {
-  const double w[3] = {wheel_rate_deg_s, pitch_deg, pitch_rate_deg_s};
-  const char* names[3] = {"wheel rate", "pitch", "pitch rate"};
-  for (int i = 0; i < 3; ++i)
-    if (!(w[i] > 0.0) || !std::isfinite(w[i]))
-      throw InputError("box", fmt::format("the {} half-width must be positive and finite, is {}",
-                                          names[i], w[i]));
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 Eigen::VectorXd TwrRecoveryBox::Radians() const {
   return Eigen::Vector3d(wheel_rate_deg_s, pitch_deg, pitch_rate_deg_s) * kDeg;
 }
 
+bool TwrBoundOptions::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (saturation_V && !(*saturation_V > 0.0 && std::isfinite(*saturation_V)))
+      return FieldError{"saturation",
+                        fmt::format("must be a positive voltage, is {}", *saturation_V)};
+    if (FieldError e = internal::FirstError(box)) return e;
+    if (FieldError e = internal::CheckNonNegative("lo", lo_deg)) return e;
+    if (!(hi_deg > lo_deg && hi_deg < 180.0)) return FieldError{"hi", "must lie in (lo, 180) deg"};
+    if (FieldError e = internal::CheckPositive("resolution", resolution_deg)) return e;
+    if (FieldError e = internal::CheckPositive("horizon", horizon_s)) return e;
+    if (intervals < 2 || intervals > 100000)
+      return FieldError{"intervals", "must lie in [2, 100000]"};
+    if (substeps < 1 || substeps > 1000) return FieldError{"substeps", "must lie in [1, 1000]"};
+    if (replay_refinement < 1 || replay_refinement > 100)
+      return FieldError{"replay_refinement", "must lie in [1, 100]"};
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
 void TwrBoundOptions::Validate() const {
-  if (saturation_V && !(*saturation_V > 0.0 && std::isfinite(*saturation_V)))
-    throw InputError("saturation", fmt::format("must be a positive voltage, is {}", *saturation_V));
-  box.Validate();
-  internal::RequireNonNegative("lo", lo_deg);
-  if (!(hi_deg > lo_deg && hi_deg < 180.0)) throw InputError("hi", "must lie in (lo, 180) deg");
-  internal::RequirePositive("resolution", resolution_deg);
-  internal::RequirePositive("horizon", horizon_s);
-  if (intervals < 2 || intervals > 100000) throw InputError("intervals", "must lie in [2, 100000]");
-  if (substeps < 1 || substeps > 1000) throw InputError("substeps", "must lie in [1, 1000]");
-  if (replay_refinement < 1 || replay_refinement > 100)
-    throw InputError("replay_refinement", "must lie in [1, 100]");
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 TwrBoxCertificate CertifyTwrBox(const TwrModel& model, const TwrWeights& weights,

@@ -13,17 +13,28 @@
 
 namespace nfoc {
 
+bool BoundComparisonOptions::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (limits_V.empty()) return FieldError{"limits_V", "needs at least one limit"};
+    for (const auto& l : limits_V)
+      if (l && !(*l > 0.0 && std::isfinite(*l)))
+        return FieldError{"limits_V", fmt::format("must be positive voltages, got {}", *l)};
+    if (FieldError e = internal::CheckPositive("bound_resolution_deg", bound_resolution_deg))
+      return e;
+    if (FieldError e = internal::CheckPositive("range_resolution_deg", range_resolution_deg))
+      return e;
+    if (FieldError e = internal::CheckPositive("range_scan_step_deg", range_scan_step_deg))
+      return e;
+    if (FieldError e = internal::CheckPositive("range_hi_deg", range_hi_deg)) return e;
+    if (FieldError e = internal::CheckPositive("dt", dt)) return e;
+    if (FieldError e = internal::CheckPositive("saturated_nfoc_dt", saturated_nfoc_dt)) return e;
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
 void BoundComparisonOptions::Validate() const {
-  if (limits_V.empty()) throw InputError("limits_V", "needs at least one limit");
-  for (const auto& l : limits_V)
-    if (l && !(*l > 0.0 && std::isfinite(*l)))
-      throw InputError("limits_V", fmt::format("must be positive voltages, got {}", *l));
-  internal::RequirePositive("bound_resolution_deg", bound_resolution_deg);
-  internal::RequirePositive("range_resolution_deg", range_resolution_deg);
-  internal::RequirePositive("range_scan_step_deg", range_scan_step_deg);
-  internal::RequirePositive("range_hi_deg", range_hi_deg);
-  internal::RequirePositive("dt", dt);
-  internal::RequirePositive("saturated_nfoc_dt", saturated_nfoc_dt);
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 namespace {

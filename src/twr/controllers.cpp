@@ -8,15 +8,24 @@
 
 namespace nfoc {
 
+bool TwrWeights::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (Q.size() != 5)
+      return FieldError{"weights.Q", fmt::format("needs 5 entries, got {}", Q.size())};
+    if (R.size() != 2)
+      return FieldError{"weights.R", fmt::format("needs 2 entries, got {}", R.size())};
+    for (Eigen::Index i = 0; i < Q.size(); ++i)
+      if (FieldError e = internal::CheckNonNegative(fmt::format("weights.Q[{}]", i), Q(i)))
+        return e;
+    for (Eigen::Index i = 0; i < R.size(); ++i)
+      if (FieldError e = internal::CheckPositive(fmt::format("weights.R[{}]", i), R(i))) return e;
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
 void TwrWeights::Validate() const {
-  if (Q.size() != 5)
-    throw InputError("weights.Q", fmt::format("needs 5 entries, got {}", Q.size()));
-  if (R.size() != 2)
-    throw InputError("weights.R", fmt::format("needs 2 entries, got {}", R.size()));
-  for (Eigen::Index i = 0; i < Q.size(); ++i)
-    internal::RequireNonNegative(fmt::format("weights.Q[{}]", i), Q(i));
-  for (Eigen::Index i = 0; i < R.size(); ++i)
-    internal::RequirePositive(fmt::format("weights.R[{}]", i), R(i));
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 ControllerKind ParseControllerKind(std::string_view name) {

@@ -56,14 +56,11 @@ Problem FirstProblem(const Ev3SensorParams& p) {
 
 bool Ev3SensorParams::IsValid(std::string* why) const {
   const Problem p = FirstProblem(*this);
-  if (p.field.empty()) return true;
-  if (why) *why = p.field + ": " + p.why;
-  return false;
+  return internal::ReportValid({p.field, p.why}, why);
 }
 
 void Ev3SensorParams::Validate() const {
-  const Problem p = FirstProblem(*this);
-  if (!p.field.empty()) throw InputError(p.field, p.why);
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 Ev3Gyro::Ev3Gyro(const GyroParams& params, std::uint64_t seed) : params_(params) {

@@ -42,11 +42,20 @@ std::uint64_t StreamSeed(std::uint64_t seed, std::uint64_t run, std::uint64_t st
   return c.Next();
 }
 
+bool MeasurementOptions::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (FieldError e = internal::CheckNonNegative("noise.pitch_deg", pitch_noise_deg)) return e;
+    if (FieldError e = internal::CheckNonNegative("noise.pitch_rate_deg_s", pitch_rate_noise_deg_s))
+      return e;
+    if (delay_steps < 0) return FieldError{"delay_steps", "must be >= 0"};
+    if (delay_steps > 1000000) return FieldError{"delay_steps", "must be at most 1e6 steps"};
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
 void MeasurementOptions::Validate() const {
-  internal::RequireNonNegative("noise.pitch_deg", pitch_noise_deg);
-  internal::RequireNonNegative("noise.pitch_rate_deg_s", pitch_rate_noise_deg_s);
-  if (delay_steps < 0) throw InputError("delay_steps", "must be >= 0");
-  if (delay_steps > 1000000) throw InputError("delay_steps", "must be at most 1e6 steps");
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 MeasuredController::MeasuredController(Controller& inner, const MeasurementOptions& options,

@@ -38,14 +38,22 @@ double* ParameterSpread::Find(std::string_view name) {
   return nullptr;
 }
 
+bool ParameterSpread::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    const auto& p = SampledParameters();
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const double s = percent[i];
+      if (!std::isfinite(s) || s < 0.0 || s >= 100.0)
+        return FieldError{"spread",
+                          fmt::format("{} must be in [0, 100) %, got {}", p[i].name, percent[i])};
+    }
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
 void ParameterSpread::Validate() const {
-  const auto& p = SampledParameters();
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    const double s = percent[i];
-    if (!std::isfinite(s) || s < 0.0 || s >= 100.0)
-      throw InputError("spread",
-                       fmt::format("{} must be in [0, 100) %, got {}", p[i].name, percent[i]));
-  }
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 bool ParameterSpread::is_zero() const {
@@ -109,34 +117,42 @@ int DelayInSteps(double delay_s, double dt) {
   return static_cast<int>(k);
 }
 
+bool MonteCarloOptions::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (FieldError e = internal::Caught([&] { scenario.Validate(); })) return e;
+    if (runs < 1) return FieldError{"runs", "must be at least 1"};
+    if (runs > 10000000) return FieldError{"runs", "must be at most 1e7"};
+    if (FieldError e = internal::FirstError(spread)) return e;
+    if (FieldError e = internal::FirstError(measurement)) return e;
+    if (FieldError e = internal::FirstError(run.sim)) return e;
+    if (FieldError e = internal::FirstError(run.criterion)) return e;
+    if (FieldError e = run.criterion.CheckInitialPitch(run.pitch_deg)) return e;
+    if (run.sim.integrator != Integrator::kRk4)
+      return FieldError{"integrator", "the Monte Carlo runs use the fixed-step loop (rk4)"};
+    if (!(required_fraction > 0.0 && required_fraction <= 1.0))
+      return FieldError{"required_fraction",
+                        fmt::format("must be in (0, 1], got {}", required_fraction)};
+    if (search.enabled) {
+      // Every pitch searched is a run's start.
+      if (FieldError e = run.criterion.CheckInitialPitch(search.lo_deg, "lo")) return e;
+      if (FieldError e = run.criterion.CheckInitialPitch(search.hi_deg, "hi")) return e;
+      if (!(search.hi_deg > search.lo_deg))
+        return FieldError{"hi",
+                          fmt::format("must exceed lo ({} <= {})", search.hi_deg, search.lo_deg)};
+      if (FieldError e = internal::CheckPositive("resolution", search.resolution_deg)) return e;
+      if (FieldError e = internal::CheckPositive("scan_step", search.scan_step_deg)) return e;
+      if (search.scan_step_deg < search.resolution_deg)
+        return FieldError{"scan_step", "must be at least the resolution"};
+      if ((search.hi_deg - search.lo_deg) / search.resolution_deg > 1e6)
+        return FieldError{"resolution", "gives more than 1e6 grid points"};
+    }
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
 void MonteCarloOptions::Validate() const {
-  scenario.Validate();
-  if (runs < 1) throw InputError("runs", "must be at least 1");
-  if (runs > 10000000) throw InputError("runs", "must be at most 1e7");
-  spread.Validate();
-  measurement.Validate();
-  run.sim.Validate();
-  run.criterion.Validate();
-  run.criterion.RequireInitialPitch(run.pitch_deg);
-  if (run.sim.integrator != Integrator::kRk4)
-    throw InputError("integrator", "the Monte Carlo runs use the fixed-step loop (rk4)");
-  if (!(required_fraction > 0.0 && required_fraction <= 1.0))
-    throw InputError("required_fraction",
-                     fmt::format("must be in (0, 1], got {}", required_fraction));
-  if (search.enabled) {
-    // Every pitch searched is a run's start.
-    run.criterion.RequireInitialPitch(search.lo_deg, "lo");
-    run.criterion.RequireInitialPitch(search.hi_deg, "hi");
-    if (!(search.hi_deg > search.lo_deg))
-      throw InputError("hi",
-                       fmt::format("must exceed lo ({} <= {})", search.hi_deg, search.lo_deg));
-    internal::RequirePositive("resolution", search.resolution_deg);
-    internal::RequirePositive("scan_step", search.scan_step_deg);
-    if (search.scan_step_deg < search.resolution_deg)
-      throw InputError("scan_step", "must be at least the resolution");
-    if ((search.hi_deg - search.lo_deg) / search.resolution_deg > 1e6)
-      throw InputError("resolution", "gives more than 1e6 grid points");
-  }
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 namespace {

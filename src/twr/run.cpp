@@ -10,10 +10,21 @@
 
 namespace nfoc {
 
+bool StabilityCriterion::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (FieldError e = internal::CheckPositive("criterion.final_pitch_deg", final_pitch_deg))
+      return e;
+    if (FieldError e =
+            internal::CheckPositive("criterion.final_pitch_rate_deg_s", final_pitch_rate_deg_s))
+      return e;
+    if (FieldError e = internal::CheckPositive("criterion.max_pitch_deg", max_pitch_deg)) return e;
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
 void StabilityCriterion::Validate() const {
-  internal::RequirePositive("criterion.final_pitch_deg", final_pitch_deg);
-  internal::RequirePositive("criterion.final_pitch_rate_deg_s", final_pitch_rate_deg_s);
-  internal::RequirePositive("criterion.max_pitch_deg", max_pitch_deg);
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 std::string StabilityCriterion::Describe() const {
@@ -23,11 +34,15 @@ std::string StabilityCriterion::Describe() const {
       max_pitch_deg, final_pitch_deg, final_pitch_rate_deg_s);
 }
 
+FieldError StabilityCriterion::CheckInitialPitch(double pitch_deg, const std::string& field) const {
+  if (std::abs(pitch_deg) <= max_pitch_deg) return {};
+  return {field, fmt::format("initial pitch must be finite and within the stability criterion's "
+                             "+-{:g} deg, got {:g}",
+                             max_pitch_deg, pitch_deg)};
+}
+
 void StabilityCriterion::RequireInitialPitch(double pitch_deg, const std::string& field) const {
-  if (!(std::abs(pitch_deg) <= max_pitch_deg))
-    throw InputError(field, fmt::format("initial pitch must be finite and within the stability "
-                                        "criterion's +-{:g} deg, got {:g}",
-                                        max_pitch_deg, pitch_deg));
+  internal::ThrowIfInvalid(CheckInitialPitch(pitch_deg, field));
 }
 
 namespace {

@@ -50,12 +50,13 @@ bool GyroEstimatorOptions::IsValid(std::string* why) const {
            bad("wheel_rate_time_constant_s", wheel_rate_time_constant_s));
 }
 
+void GyroEstimatorOptions::Validate() const {
+  internal::ThrowIfInvalid(internal::FirstError(*this));
+}
+
 GyroEstimator::GyroEstimator(const GyroEstimatorOptions& options, double period_s)
     : options_(options), period_(period_s) {
-  if (std::string why; !options_.IsValid(&why)) {
-    const auto colon = why.find(':');
-    throw InputError(why.substr(0, colon), why.substr(colon + 2));
-  }
+  options_.Validate();
   internal::RequirePositive("period", period_s);
 }
 
@@ -108,12 +109,11 @@ bool EkfOptions::IsValid(std::string* why) const {
            bad("bias_prior_rad_s", bias_prior_rad_s));
 }
 
-namespace {
-[[noreturn]] void ThrowWhy(const std::string& why) {
-  const auto colon = why.find(':');
-  throw InputError(why.substr(0, colon), why.substr(colon + 2));
+void EkfOptions::Validate() const {
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
+namespace {
 double GyroVariance(const GyroParams& g) {
   return g.noise_rad_s * g.noise_rad_s + g.resolution_rad_s * g.resolution_rad_s / 12.0;
 }
@@ -127,7 +127,7 @@ Ev3Ekf::Ev3Ekf(const SdcPlant& model, const EkfOptions& options, const Ev3Sensor
       period_(period_s),
       reference_(reference_rad),
       substeps_(1) {
-  if (std::string why; !options_.IsValid(&why)) ThrowWhy(why);
+  options_.Validate();
   sensors_.Validate();
   internal::RequirePositive("period", period_s);
   internal::RequireFinite("reference", reference_rad);
@@ -249,12 +249,20 @@ double EstimationStats::rms_pitch_error_rad() const {
   return samples > 0 ? std::sqrt(sum_sq_pitch_error / static_cast<double>(samples)) : 0.0;
 }
 
+bool SensorLoopOptions::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (FieldError e = internal::FirstError(params)) return e;
+    if (FieldError e = internal::FirstError(gyro_estimator)) return e;
+    if (FieldError e = internal::FirstError(ekf)) return e;
+    if (FieldError e = internal::CheckPositive("period", period_s)) return e;
+    if (FieldError e = internal::CheckFinite("reference", reference_rad)) return e;
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
 void SensorLoopOptions::Validate() const {
-  params.Validate();
-  if (std::string why; !gyro_estimator.IsValid(&why)) ThrowWhy(why);
-  if (std::string why; !ekf.IsValid(&why)) ThrowWhy(why);
-  internal::RequirePositive("period", period_s);
-  internal::RequireFinite("reference", reference_rad);
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 namespace {

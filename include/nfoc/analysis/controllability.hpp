@@ -9,6 +9,7 @@
 //  - the singular-value ratio of C after diagonal row and column equilibration, and
 //  - the PBH margin min_lambda sigma_min([A - lambda I, B]) / ||[A, B]||.
 #include <complex>
+#include <string>
 
 #include <Eigen/Core>
 
@@ -22,6 +23,9 @@ struct ControllabilityOptions {
   /// that is stricter than MATLAB's, so the two rules can be told apart on a map.
   double relative_tolerance = 1e-10;
 
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError("relative_tolerance", ...) unless 0 < relative_tolerance < 1.
   void Validate() const;
 };

@@ -34,6 +34,12 @@ struct WarmStartOptions {
   /// the far starts of the 48 V run Newton needs 7 or 8, and a fallback then costs the wasted
   /// steps plus the reference solve (6 fell back 23 times per 10 000 updates there, 8 once).
   int max_iterations = 8;
+
+  /// residual_tolerance in (0, 1), max_iterations in [1, 20]: false and a message naming the
+  /// field otherwise.
+  bool IsValid(std::string* why) const;
+  /// @throws InputError("WarmStartOptions", why) when !IsValid(&why).
+  void Validate() const;
 };
 
 /// Where double precision cannot certify a solution (the saturated robot's windup), NFOC solves
@@ -51,6 +57,8 @@ struct PrecisionOptions {
   int max_bits = 4096;   ///< kAuto: the cap; beyond it the update fails as kPrecisionExhausted
   /// Bits within [MultiprecisionCareOptions::kMinBits, kMaxBits], start_bits <= max_bits.
   bool IsValid(std::string* why) const;
+  /// @throws InputError("precision", why) when !IsValid(&why).
+  void Validate() const;
   /// "auto", "double" or the fixed number of bits.
   std::string ToString() const;
 };

@@ -21,6 +21,9 @@ struct GainTableOptions {
   double rate_max_rad_s = 6.981317007977318;  ///< nodes over [-max, max] (400 deg/s)
   int pitch_nodes = 31;                       ///< >= 2 (3 deg apart by default)
   int rate_nodes = 41;                        ///< >= 2 (20 deg/s apart by default)
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError naming the field ("table_pitch", "table_nodes", ...).
   void Validate() const;
 };

@@ -46,6 +46,9 @@ struct RuntimeOptions {
   /// Set (by a signal handler) to ask for a stop; checked every sample. Optional.
   const volatile std::sig_atomic_t* stop_flag = nullptr;
 
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError naming the field ("period", "fall_pitch", ...).
   void Validate() const;
 };

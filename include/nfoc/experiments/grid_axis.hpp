@@ -5,6 +5,8 @@
 #include <string_view>
 #include <vector>
 
+#include "nfoc/error.hpp"
+
 namespace nfoc {
 
 /// Largest point count of one axis: enough for any figure, small enough that a typo cannot ask
@@ -32,7 +34,9 @@ struct GridAxis {
   /// The grid values, ascending.
   std::vector<double> Values() const;
   /// Finite bounds, count >= 2 and lo < hi (a fixed axis: finite lo); log-symmetric also lo > 0.
-  /// @throws InputError(field, ...).
+  /// The first of these the axis breaks, reported under @p field (empty when none).
+  FieldError Check(std::string_view field) const;
+  /// @throws InputError(field, ...) for what Check reports.
   void Validate(std::string_view field) const;
 };
 

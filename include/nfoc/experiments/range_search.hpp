@@ -26,6 +26,9 @@ struct RangeSearchOptions {
   /// A previous answer (say at twice the step): skip the full scan and bracket around it,
   /// widening the bracket until its ends really are stable and unstable.
   std::optional<double> hint_deg;
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError naming the field.
   void Validate() const;
 };

@@ -68,6 +68,8 @@ struct CareOptions {
 
   /// Ceres-style validation: false and a message naming the field when a value is out of range.
   bool IsValid(std::string* why) const;
+  /// @throws InputError("CareOptions", why) when !IsValid(&why).
+  void Validate() const;
 };
 
 struct CareSummary {

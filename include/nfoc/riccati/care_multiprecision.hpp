@@ -37,7 +37,10 @@ struct MultiprecisionCareOptions {
   double residual_tolerance = 1e-12;  ///< on the relative residual, in (0, 1)
   int max_newton_steps = 40;          ///< Newton-Kleinman steps per start, in [1, 200]
   int max_sign_iterations = 400;      ///< sign-function iterations, in [1, 2000]
+  /// False and a message naming the field when a value is outside the range above.
   bool IsValid(std::string* why) const;
+  /// @throws InputError("MultiprecisionCareOptions", why) when !IsValid(&why).
+  void Validate() const;
 };
 
 struct MultiprecisionCareSummary {

@@ -33,6 +33,8 @@ struct DareOptions {
   double residual_tolerance = 1e-8;
   /// Ceres-style validation: false and a message naming the field when out of range.
   bool IsValid(std::string* why) const;
+  /// @throws InputError("DareOptions", why) when !IsValid(&why).
+  void Validate() const;
 };
 
 struct DareSummary {

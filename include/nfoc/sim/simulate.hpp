@@ -80,6 +80,9 @@ struct SimulationOptions {
   /// [t_{j+1}, t_{j+2}) (one period of computation), and the input over [0, T) is zero.
   bool compute_delay = false;
 
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError naming the field (dt, duration, tolerances, settling_band_fraction,
   /// summary_thresholds, control_period, compute_delay) when out of range.
   void Validate() const;

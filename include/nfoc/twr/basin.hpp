@@ -24,6 +24,9 @@ struct BasinOptions {
   TwrRunOptions run;  ///< pitch and pitch rate are set per cell; dt, duration, criterion used
   ParallelOptions parallel;
 
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError naming the field.
   void Validate() const;
 };

@@ -52,6 +52,9 @@ struct TwrRecoveryBox {
   double wheel_rate_deg_s = 10.0;
   double pitch_deg = 1.0;
   double pitch_rate_deg_s = 5.0;
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError("box", ...) unless each is positive and finite.
   void Validate() const;
   Eigen::VectorXd Radians() const;  ///< (x2, x3, x4) half-widths [rad/s, rad, rad/s]
@@ -69,6 +72,9 @@ struct TwrBoundOptions {
   int substeps = 10;  ///< RK4 steps per interval: dt = horizon / (intervals substeps) = 2 ms
   /// The finer replay's step is the NLP's divided by this (the NLP's own step is replayed too).
   int replay_refinement = 8;
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError naming the field (saturation, box, resolution, ...).
   void Validate() const;
 };

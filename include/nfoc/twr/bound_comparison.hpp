@@ -26,6 +26,9 @@ struct BoundComparisonOptions {
   /// Cap on the saturated NFOC's multiprecision Riccati updates (the printed reading's windup).
   int nfoc_max_bits = 256;
   unsigned threads = 0;
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError naming the field.
   void Validate() const;
 };

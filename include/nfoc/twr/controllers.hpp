@@ -1,6 +1,7 @@
 #pragma once
 // The paper's two controllers for the two-wheel robot, built from one set of weights.
 #include <memory>
+#include <string>
 #include <string_view>
 
 #include <Eigen/Core>
@@ -15,6 +16,9 @@ namespace nfoc {
 struct TwrWeights {
   Eigen::VectorXd Q = (Eigen::VectorXd(5) << 20, 1, 1, 1, 5).finished();
   Eigen::VectorXd R = (Eigen::VectorXd(2) << 10, 10).finished();
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError("weights.Q" / "weights.R", ...) on wrong length, negative Q, R <= 0.
   void Validate() const;
 };

@@ -11,6 +11,7 @@
 // both written out here (not <random>'s distributions, whose output the standard leaves to each
 // library), so a seed gives the same numbers with any standard library.
 #include <cstdint>
+#include <string>
 
 #include <Eigen/Core>
 
@@ -43,6 +44,9 @@ struct MeasurementOptions {
   double pitch_rate_noise_deg_s = 0.0;  ///< std of the noise added to psi_dot (state 4) [deg/s]
   int delay_steps = 0;                  ///< control updates between measurement and use
 
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError naming the field for negative or non-finite values.
   void Validate() const;
   bool is_identity() const {

@@ -44,6 +44,9 @@ struct ParameterSpread {
   static ParameterSpread Uniform(double percent);
   /// The entry for @p name (M, H, R, m, Kt, Kb, Rm); null for any other name.
   double* Find(std::string_view name);
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError("spread", ...) naming the parameter: each in [0, 100).
   void Validate() const;
   bool is_zero() const;
@@ -93,6 +96,9 @@ struct MonteCarloOptions {
   PitchSearchOptions search;
   ParallelOptions parallel;
 
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError naming the field.
   void Validate() const;
 };

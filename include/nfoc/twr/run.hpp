@@ -8,6 +8,7 @@
 
 #include "nfoc/control/controller.hpp"
 #include "nfoc/control/nfoc_controller.hpp"
+#include "nfoc/error.hpp"
 #include "nfoc/sim/run_numerics.hpp"
 #include "nfoc/sim/simulate.hpp"
 #include "nfoc/units.hpp"
@@ -21,11 +22,16 @@ struct StabilityCriterion {
   double final_pitch_rate_deg_s = 5.0;
   double max_pitch_deg = 135.0;
 
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   void Validate() const;
   std::string Describe() const;
   /// An initial pitch the criterion can judge: finite and |pitch_deg| <= max_pitch_deg. A run
   /// from outside has failed before it starts (and from 1e308 deg the model's trigonometry means
   /// nothing), so such a start is bad input, not an unstable run.
+  /// Empty when it is, else what RequireInitialPitch throws.
+  FieldError CheckInitialPitch(double pitch_deg, const std::string& field = "pitch") const;
   /// @throws InputError(field, ...) otherwise.
   void RequireInitialPitch(double pitch_deg, const std::string& field = "pitch") const;
 };

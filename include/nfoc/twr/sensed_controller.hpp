@@ -58,6 +58,8 @@ struct GyroEstimatorOptions {
 
   /// False with "<field>: <why>" in @p why for a negative or non-finite field.
   bool IsValid(std::string* why) const;
+  /// @throws InputError(field, why) for what IsValid reports.
+  void Validate() const;
 };
 
 /// Pitch from the integrated gyro rate (trapezoid) minus the bias estimate, starting from the
@@ -100,6 +102,8 @@ struct EkfOptions {
 
   /// False with "<field>: <why>" in @p why for a negative or non-finite field.
   bool IsValid(std::string* why) const;
+  /// @throws InputError(field, why) for what IsValid reports.
+  void Validate() const;
 };
 
 /// An extended Kalman filter on the five-state robot from the gyro and the encoders. Its state
@@ -169,6 +173,9 @@ struct SensorLoopOptions {
   /// The state's x1 is theta - r: the encoder reads theta - psi with theta = x1 + r.
   double reference_rad = 0.0;
 
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError naming the field.
   void Validate() const;
 };
