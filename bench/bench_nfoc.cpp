@@ -95,10 +95,11 @@ const std::vector<Eigen::VectorXd>& RunStates(int dt_exp) {
 }
 
 void ReportFallbacks(benchmark::State& state, const NfocController& c) {
-  const double tried = static_cast<double>(c.warm_solves() + c.warm_fallbacks());
-  state.counters["fallback_rate"] = tried > 0 ? c.warm_fallbacks() / tried : 0.0;
-  state.counters["steps_per_update"] = tried > 0 ? c.warm_steps() / tried : 0.0;
-  state.counters["factorisations_per_update"] = tried > 0 ? c.warm_factorisations() / tried : 0.0;
+  const double tried = static_cast<double>(c.stats().warm_solves + c.stats().warm_fallbacks);
+  state.counters["fallback_rate"] = tried > 0 ? c.stats().warm_fallbacks / tried : 0.0;
+  state.counters["steps_per_update"] = tried > 0 ? c.stats().warm_steps / tried : 0.0;
+  state.counters["factorisations_per_update"] =
+      tried > 0 ? c.stats().warm_factorisations / tried : 0.0;
 }
 
 // One iteration is one update at the next of @p xs (wrapping round at the end).
@@ -200,8 +201,8 @@ void BM_Run10sNfoc(benchmark::State& state) {
     const TwrRunResult r = RunTwr(model, *d.controller, o);
     benchmark::DoNotOptimize(r.stable);
     const auto& c = dynamic_cast<const NfocController&>(*d.controller);
-    warm_solves += c.warm_solves();
-    fallbacks += c.warm_fallbacks();
+    warm_solves += c.stats().warm_solves;
+    fallbacks += c.stats().warm_fallbacks;
   }
   const double tried = static_cast<double>(warm_solves + fallbacks);
   state.counters["fallback_rate"] = tried > 0 ? fallbacks / tried : 0.0;

@@ -42,13 +42,13 @@ __attribute__((noinline)) double CountedUpdates(NfocController& c,
 
 void Report(const char* what, NfocController& c, const std::vector<Eigen::VectorXd>& xs, long n) {
   CountedUpdates(c, xs, 200);  // the first (reference) solve and the predictor's history
-  const long solves0 = c.warm_solves(), fallbacks0 = c.warm_fallbacks();
-  const long steps0 = c.warm_steps(), inversions0 = c.warm_factorisations();
+  const long solves0 = c.stats().warm_solves, fallbacks0 = c.stats().warm_fallbacks;
+  const long steps0 = c.stats().warm_steps, inversions0 = c.stats().warm_factorisations;
   const double sum = CountedUpdates(c, xs, n);
   std::printf(
       "%s: %ld updates, sum of u1 %.9g, warm %ld, fallbacks %ld, steps %ld, inversions %ld\n", what,
-      n, sum, c.warm_solves() - solves0, c.warm_fallbacks() - fallbacks0, c.warm_steps() - steps0,
-      c.warm_factorisations() - inversions0);
+      n, sum, c.stats().warm_solves - solves0, c.stats().warm_fallbacks - fallbacks0,
+      c.stats().warm_steps - steps0, c.stats().warm_factorisations - inversions0);
 }
 
 }  // namespace

@@ -176,7 +176,7 @@ TEST(MultiprecisionCare, ASolutionBeyondDoubleRangeIsSaidSoAndItsGainStillApplie
   Eigen::VectorXd x = Eigen::VectorXd::Constant(1, 1e-150), u(1);
   ASSERT_TRUE(c.Compute(x, u)) << c.last_summary().BriefReport();
   const CareSummary& s = c.last_summary();
-  EXPECT_EQ(s.method, CareMethod::kMultiprecision);
+  EXPECT_EQ(s.origin, CareOrigin::kMultiprecision);
   EXPECT_FALSE(s.within_double_range);
   EXPECT_NE(s.BriefReport().find("beyond double's range"), std::string::npos) << s.BriefReport();
   EXPECT_TRUE(std::isinf(c.riccati_solution()(0, 0)));

@@ -322,8 +322,8 @@ TEST(CareProperties, WarmStartAgreesWithReference) {
       worst = std::max(worst, d);
       ++updates;
     }
-    EXPECT_EQ(ref.warm_solves(), 0) << s.name;
-    warm += fast.warm_solves();
+    EXPECT_EQ(ref.stats().warm_solves, 0) << s.name;
+    warm += fast.stats().warm_solves;
   }
   // Every update after the first has a previous P; on steps this small the warm path should take
   // (nearly) all of them. Half is a loose floor that still fails if it never engages.

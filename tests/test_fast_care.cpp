@@ -79,23 +79,23 @@ Comparison CompareAlong(const TwrModel& model, const std::vector<Eigen::VectorXd
   r.set_warm_start(WarmStartOptions{.enabled = false});
   Comparison c;
   for (const Eigen::VectorXd& x : states) {
-    const long warm_before = f.warm_solves();
+    const long warm_before = f.stats().warm_solves;
     const bool fast_ok = f.UpdateGain(x).IsUsable();
     const bool ref_ok = r.UpdateGain(x).IsUsable();
     EXPECT_EQ(fast_ok, ref_ok) << "at x = " << x.transpose();
     if (!ref_ok) continue;
     ++c.updates;
     const double d = RelativeDifference(f.riccati_solution(), r.riccati_solution());
-    if (f.warm_solves() > warm_before) {
+    if (f.stats().warm_solves > warm_before) {
       c.worst = std::max(c.worst, d);
       EXPECT_LE(d, kPTolerance) << "warm P at x = " << x.transpose();
     } else {
       EXPECT_EQ(d, 0.0) << "a fallback is the reference solve";
     }
   }
-  c.warm = f.warm_solves();
-  c.fallbacks = f.warm_fallbacks();
-  EXPECT_EQ(r.warm_solves() + r.warm_fallbacks(), 0);
+  c.warm = f.stats().warm_solves;
+  c.fallbacks = f.stats().warm_fallbacks;
+  EXPECT_EQ(r.stats().warm_solves + r.stats().warm_fallbacks, 0);
   return c;
 }
 
@@ -189,8 +189,8 @@ TEST(FastCare, ClosedLoopRunMatchesReference) {
       (a.sim.trajectory.x.row(2) - b.sim.trajectory.x.row(2)).cwiseAbs().maxCoeff();
   EXPECT_LE(worst, 1e-9) << "largest pitch difference [rad]";
   std::printf("closed loop: largest pitch difference %.3e rad; %ld warm, %ld fallbacks\n", worst,
-              AsNfoc(fast).warm_solves(), AsNfoc(fast).warm_fallbacks());
-  EXPECT_GT(AsNfoc(fast).warm_solves(), 9000);
+              AsNfoc(fast).stats().warm_solves, AsNfoc(fast).stats().warm_fallbacks);
+  EXPECT_GT(AsNfoc(fast).stats().warm_solves, 9000);
 }
 
 // The multiprecision path sits behind the reference solve and still works with the warm
@@ -205,7 +205,7 @@ TEST(FastCare, MultiprecisionPathStillComposes) {
     x(2) -= 1e-3;
     ASSERT_TRUE(c.Compute(x, u));
   }
-  EXPECT_EQ(c.warm_solves(), 19);
+  EXPECT_EQ(c.stats().warm_solves, 19);
 }
 
 // Two 48 V saturation-augmented experiments (Section 4.3): the first on the default warm path,
@@ -243,14 +243,14 @@ TEST(FastCare, SaturatedStatesMatchReference) {
     for (int step = 0; step < 3; ++step) {  // three nearby updates: 1 ms moves of pitch and x6
       x(2) += 1e-3 * x(3);
       x(5) *= 1.0 + 1e-3 * small(rng);
-      const long warm_before = f.warm_solves();
+      const long warm_before = f.stats().warm_solves;
       const bool fast_ok = f.UpdateGain(x).IsUsable();
       const bool ref_ok = r.UpdateGain(x).IsUsable();
       ASSERT_EQ(fast_ok, ref_ok) << "at x = " << x.transpose();
       if (!ref_ok) continue;
       ++checked;
       const double d = RelativeDifference(f.riccati_solution(), r.riccati_solution());
-      if (f.warm_solves() > warm_before) {
+      if (f.stats().warm_solves > warm_before) {
         ++warm_checked;
         worst = std::max(worst, d);
         EXPECT_LE(d, kPTolerance) << "warm P at x = " << x.transpose();
@@ -260,7 +260,7 @@ TEST(FastCare, SaturatedStatesMatchReference) {
     }
   }
   std::printf("saturated: %ld updates, %ld warm, %ld fallbacks, worst relative P difference %.3e\n",
-              checked, warm_checked, f.warm_fallbacks(), worst);
+              checked, warm_checked, f.stats().warm_fallbacks, worst);
   EXPECT_GT(checked, 400);
   EXPECT_GT(warm_checked, 100) << "the warm path should handle most nearby saturated updates";
 }
@@ -284,8 +284,8 @@ TEST(FastCare, SaturatedRunMatchesReference) {
   EXPECT_LE(worst, 1e-9) << "largest pitch difference [rad]";
   const auto& f = dynamic_cast<const NfocController&>(fast->controller());
   std::printf("saturated run: largest pitch difference %.3e rad; %ld warm, %ld fallbacks\n", worst,
-              f.warm_solves(), f.warm_fallbacks());
-  EXPECT_GT(f.warm_solves(), 9000);
+              f.stats().warm_solves, f.stats().warm_fallbacks);
+  EXPECT_GT(f.stats().warm_solves, 9000);
 }
 
 // FixedCareSolver directly, on the scalar CARE 2aP - gP^2 + q = 0 with a = g = q = 1: roots
@@ -355,7 +355,7 @@ TEST(FastCare, WarmUpdateWithTinyRAndZeroBGivesTheExactGain) {
     EXPECT_EQ(c.gain()(0, 0), 0.0) << "update " << k << ": " << s.BriefReport();
     EXPECT_NEAR(c.riccati_solution()(0, 0) / (Q(0, 0) / 14.0), 1.0, 1e-14);
   }
-  EXPECT_EQ(c.warm_solves(), 2) << "after the first (reference) update the warm path serves";
+  EXPECT_EQ(c.stats().warm_solves, 2) << "after the first (reference) update the warm path serves";
 }
 
 // fuzz_care_solver found the old extended-precision fallback reporting success with the failed
@@ -376,7 +376,7 @@ TEST(FastCare, MultiprecisionSuccessClaimsNoEigenvalues) {
     return;
   }
   std::printf("%s\n", s.BriefReport().c_str());
-  if (s.method == CareMethod::kMultiprecision) {
+  if (s.origin == CareOrigin::kMultiprecision) {
     EXPECT_TRUE(std::isnan(s.spectral_abscissa)) << s.BriefReport();
     EXPECT_GT(s.precision_bits, 53);
   } else {
@@ -398,7 +398,7 @@ TEST(FastCare, NoAllocationInRepeatedWarmUpdates) {
   for (int k = 0; k < kUpdates; ++k) xs[k] << 0.1, 0.2, (60.0 - 0.02 * k) * kDegToRad, -0.3, 0.01;
   Eigen::VectorXd u(2);
   ASSERT_TRUE(c.Compute(xs[0], u));  // the cold solve sizes everything
-  const long warm_before = c.warm_solves();
+  const long warm_before = c.stats().warm_solves;
   g_allocations = 0;
   g_count_allocations = true;
   int failures = 0;
@@ -406,7 +406,7 @@ TEST(FastCare, NoAllocationInRepeatedWarmUpdates) {
   g_count_allocations = false;
   EXPECT_EQ(failures, 0);
   EXPECT_EQ(g_allocations.load(), 0) << "heap allocations in " << kUpdates - 1 << " updates";
-  EXPECT_EQ(c.warm_solves() - warm_before, kUpdates - 1) << "every update should be warm";
+  EXPECT_EQ(c.stats().warm_solves - warm_before, kUpdates - 1) << "every update should be warm";
 }
 
 // The whole control-loop iteration (the control update, the RK4 step, the divergence checks,

@@ -87,7 +87,7 @@ nlohmann::json ToJson(const Eigen::VectorXd& v) {
 nlohmann::json ToJson(const CareSummary& s) {
   nlohmann::json j;
   j["status"] = ToString(s.status);
-  j["method"] = ToString(s.method);
+  j["method"] = ToString(s.origin);
   j["message"] = s.message;
   j["residual"] =
       NumberOrNull(s.relative_residual >= 0 ? std::optional(s.relative_residual) : std::nullopt);

@@ -10,6 +10,8 @@
 //   void Validate() const;                 // the throwing form, at the boundary: InputError
 //                                          // (field, what), whose what() is the same text
 // Both come from one check that returns the first FieldError it finds.
+#include <cstddef>
+#include <initializer_list>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -64,6 +66,22 @@ FieldError Caught(Check&& check) {
   } catch (const InputError& e) {
     return {e.field(), std::string(e.what()).substr(e.field().size() + 2)};
   }
+}
+
+/// Inverts an enum's ToString over @p all, which lists every enumerator. @throws
+/// InputError(field, "unknown name 'x', expected a, b or c") for a name none of them has.
+template <class E>
+E ParseName(std::string_view name, std::string_view field, std::initializer_list<E> all) {
+  for (E e : all)
+    if (name == ToString(e)) return e;
+  std::string expected;
+  std::size_t i = 0;
+  for (E e : all) {
+    expected += i == 0 ? "" : (i + 1 == all.size() ? " or " : ", ");
+    expected += ToString(e);
+    ++i;
+  }
+  throw InputError(field, "unknown name '" + std::string(name) + "', expected " + expected);
 }
 
 void RequireFinite(std::string_view field, double value);

@@ -85,7 +85,7 @@ Integrator ParseIntegrator(const std::string& name) {
 py::dict SummaryDict(const CareSummary& s) {
   py::dict d;
   d["status"] = ToString(s.status);
-  d["method"] = ToString(s.method);
+  d["method"] = ToString(s.origin);
   d["message"] = s.message;
   d["residual"] = s.relative_residual >= 0.0 ? py::object(py::float_(s.relative_residual))
                                              : py::object(py::none());
@@ -193,8 +193,10 @@ alive by the controller.)doc")
            py::arg("plant"), py::arg("Q"), py::arg("R"), py::kw_only(), py::arg("method") = "schur",
            py::arg("warm_start") = true, py::arg("precision") = "auto",
            py::arg("schedule") = py::none(), py::keep_alive<1, 2>())
-      .def_property_readonly("warm_solves", &NfocController::warm_solves)
-      .def_property_readonly("warm_fallbacks", &NfocController::warm_fallbacks)
+      .def_property_readonly("warm_solves",
+                             [](const NfocController& c) { return c.stats().warm_solves; })
+      .def_property_readonly("warm_fallbacks",
+                             [](const NfocController& c) { return c.stats().warm_fallbacks; })
       .def_property_readonly(
           "P", [](const NfocController& c) { return c.riccati_solution(); },
           "the Riccati solution of the last update");

@@ -55,7 +55,13 @@ const char* ToString(RecoveryStatus status) {
     case RecoveryStatus::kSolverFailed:
       return "solver failed";
   }
-  return "?";
+  return "unknown";
+}
+
+RecoveryStatus ParseRecoveryStatus(std::string_view name, std::string_view field) {
+  return internal::ParseName(name, field,
+                             {RecoveryStatus::kRecoverable, RecoveryStatus::kNotRecoverable,
+                              RecoveryStatus::kSolverFailed});
 }
 
 const char* ToString(RecoveryBoundStatus status) {
@@ -69,33 +75,60 @@ const char* ToString(RecoveryBoundStatus status) {
     case RecoveryBoundStatus::kSolverFailed:
       return "solver failed";
   }
-  return "?";
+  return "unknown";
+}
+
+RecoveryBoundStatus ParseRecoveryBoundStatus(std::string_view name, std::string_view field) {
+  return internal::ParseName(
+      name, field,
+      {RecoveryBoundStatus::kBracketed, RecoveryBoundStatus::kAllRecoverable,
+       RecoveryBoundStatus::kNoneRecoverable, RecoveryBoundStatus::kSolverFailed});
+}
+
+bool RecoveryOptions::IsValid(int dim, std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (!(input_limit > 0.0)) return FieldError{"input_limit", "must be positive"};
+    if (box.size() != dim)
+      return FieldError{"box", fmt::format("needs {} half-widths, has {}", dim, box.size())};
+    for (Eigen::Index i = 0; i < box.size(); ++i)
+      if (!(box(i) > 0.0))
+        return FieldError{"box", fmt::format("half-width {} must be positive, is {}", i, box(i))};
+    if (FieldError e = internal::CheckPositive("horizon", horizon)) return e;
+    if (!(min_time > 0.0 && min_time < horizon))
+      return FieldError{"min_time", "must lie in (0, horizon)"};
+    if (intervals < 2 || intervals > 100000)
+      return FieldError{"intervals", "must lie in [2, 100000]"};
+    if (substeps < 1 || substeps > 1000) return FieldError{"substeps", "must lie in [1, 1000]"};
+    if (FieldError e = internal::CheckPositive("feasibility_tolerance", feasibility_tolerance))
+      return e;
+    if (FieldError e = internal::CheckPositive("solver_tolerance", solver_tolerance)) return e;
+    if (FieldError e = internal::CheckPositive("defect_tolerance", defect_tolerance)) return e;
+    if (max_iterations < 1) return FieldError{"max_iterations", "must be at least 1"};
+    return {};
+  };
+  return internal::ReportValid(check(), why);
 }
 
 void RecoveryOptions::Validate(int dim) const {
-  if (!(input_limit > 0.0)) throw InputError("input_limit", "must be positive");
-  if (box.size() != dim)
-    throw InputError("box", fmt::format("needs {} half-widths, has {}", dim, box.size()));
-  for (Eigen::Index i = 0; i < box.size(); ++i)
-    if (!(box(i) > 0.0))
-      throw InputError("box", fmt::format("half-width {} must be positive, is {}", i, box(i)));
-  internal::RequirePositive("horizon", horizon);
-  if (!(min_time > 0.0 && min_time < horizon))
-    throw InputError("min_time", "must lie in (0, horizon)");
-  if (intervals < 2 || intervals > 100000) throw InputError("intervals", "must lie in [2, 100000]");
-  if (substeps < 1 || substeps > 1000) throw InputError("substeps", "must lie in [1, 1000]");
-  internal::RequirePositive("feasibility_tolerance", feasibility_tolerance);
-  internal::RequirePositive("solver_tolerance", solver_tolerance);
-  internal::RequirePositive("defect_tolerance", defect_tolerance);
-  if (max_iterations < 1) throw InputError("max_iterations", "must be at least 1");
+  std::string why;
+  if (!IsValid(dim, &why)) internal::ThrowIfInvalid(internal::SplitWhy(why));
+}
+
+bool RecoveryBoundOptions::IsValid(int dim, std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (FieldError e = internal::CheckFinite("lo", lo)) return e;
+    if (FieldError e = internal::CheckFinite("hi", hi)) return e;
+    if (!(hi > lo)) return FieldError{"hi", "must exceed lo"};
+    if (FieldError e = internal::CheckPositive("resolution", resolution)) return e;
+    if (std::string w; !recovery.IsValid(dim, &w)) return internal::SplitWhy(w);
+    return {};
+  };
+  return internal::ReportValid(check(), why);
 }
 
 void RecoveryBoundOptions::Validate(int dim) const {
-  internal::RequireFinite("lo", lo);
-  internal::RequireFinite("hi", hi);
-  if (!(hi > lo)) throw InputError("hi", "must exceed lo");
-  internal::RequirePositive("resolution", resolution);
-  recovery.Validate(dim);
+  std::string why;
+  if (!IsValid(dim, &why)) internal::ThrowIfInvalid(internal::SplitWhy(why));
 }
 
 namespace {

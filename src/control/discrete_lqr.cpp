@@ -48,7 +48,7 @@ DiscreteLqrResult DiscreteLqr(const Eigen::Ref<const Eigen::MatrixXd>& A,
 
 CareSummary AsCareSummary(const DareSummary& dare, double T) {
   CareSummary s;
-  s.method = CareMethod::kSlicotSb02od;
+  s.origin = CareOrigin::kSlicotSb02od;
   switch (dare.status) {
     case DareStatus::kSuccess:
       s.status = CareStatus::kSuccess;

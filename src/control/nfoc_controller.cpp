@@ -37,6 +37,10 @@ bool PrecisionOptions::IsValid(std::string* why) const {
   return true;
 }
 
+void PrecisionOptions::Validate() const {
+  if (std::string why; !IsValid(&why)) throw InputError("precision", why);
+}
+
 std::string PrecisionOptions::ToString() const {
   switch (mode) {
     case PrecisionMode::kAuto:
@@ -263,7 +267,7 @@ void NfocController::CertifiedSummary(double residual, int steps) {
   if (summary_certified_) return;  // the rest is what the last warm solve wrote
   summary_certified_ = true;
   summary_.status = CareStatus::kSuccess;
-  summary_.method = CareMethod::kWarmNewton;
+  summary_.origin = CareOrigin::kWarmNewton;
   summary_.message.clear();
   summary_.rcond = -1.0;  // no U11 in this path
   summary_.closed_loop_eigenvalues.setConstant(
@@ -351,7 +355,7 @@ bool NfocController::TryWarmUpdate() {
 
   summary_certified_ = false;
   summary_.status = CareStatus::kSuccess;
-  summary_.method = options_.method;
+  summary_.origin = CareOrigin::kWarmNewton;
   summary_.message.clear();
   summary_.relative_residual = residual;
   summary_.rcond = -1.0;  // no U11 in this path
@@ -478,7 +482,7 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
   ws_.P = mp_->P();
   ws_.K = mp_->K();
   summary_.status = CareStatus::kSuccess;
-  summary_.method = CareMethod::kMultiprecision;
+  summary_.origin = CareOrigin::kMultiprecision;
   summary_.message.clear();
   summary_.relative_residual = s->relative_residual;
   summary_.rcond = -1.0;
@@ -494,6 +498,14 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
 void NfocController::set_precision(const PrecisionOptions& options) {
   options.Validate();
   precision_ = options;
+}
+
+NfocStats NfocController::stats() const {
+  return {.warm_solves = warm_solves_,
+          .warm_fallbacks = warm_fallbacks_,
+          .warm_steps = warm_steps_,
+          .warm_factorisations = warm_factorisations_,
+          .precision = precision_counts()};
 }
 
 PrecisionCounts NfocController::precision_counts() const {

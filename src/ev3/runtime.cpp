@@ -118,7 +118,15 @@ const char* ToString(RunEnd end) {
     case RunEnd::kActuatorError:
       return "actuator_error";
   }
-  return "?";
+  return "unknown";
+}
+
+RunEnd ParseRunEnd(std::string_view name, std::string_view field) {
+  return internal::ParseName(
+      name, field,
+      {RunEnd::kCompleted, RunEnd::kStopRequested, RunEnd::kFell, RunEnd::kSensorError,
+       RunEnd::kDeviceLost, RunEnd::kStale, RunEnd::kStartupOverruns, RunEnd::kOverruns,
+       RunEnd::kControllerFailed, RunEnd::kActuatorError});
 }
 
 int ExitCode(RunEnd end) {

@@ -36,6 +36,11 @@ const char* ToString(GnuplotStatus status) {
   return "unknown";
 }
 
+GnuplotStatus ParseGnuplotStatus(std::string_view name, std::string_view field) {
+  return internal::ParseName(
+      name, field, {GnuplotStatus::kOk, GnuplotStatus::kNotFound, GnuplotStatus::kFailed});
+}
+
 std::string GnuplotQuote(std::string_view text) {
   std::string out = "'";
   for (char c : text) out += c == '\'' ? std::string("''") : std::string(1, c);
@@ -67,12 +72,22 @@ std::string FirstMessage(const std::string& log_path) {
 
 }  // namespace
 
+bool GnuplotOptions::IsValid(std::string* why) const {
+  FieldError e;
+  if (!png && !svg)
+    e = {"figure", "no output format asked for"};
+  else if (width <= 0 || height <= 0)
+    e = {"figure", fmt::format("size {}x{} is not positive", width, height)};
+  return internal::ReportValid(e, why);
+}
+
+void GnuplotOptions::Validate() const {
+  internal::ThrowIfInvalid(internal::FirstError(*this));
+}
+
 GnuplotResult RenderGnuplot(const std::string& body, const std::string& output_base,
                             const GnuplotOptions& options) {
-  if (!options.png && !options.svg) throw InputError("figure", "no output format asked for");
-  if (options.width <= 0 || options.height <= 0)
-    throw InputError("figure",
-                     fmt::format("size {}x{} is not positive", options.width, options.height));
+  options.Validate();
   const fs::path base(output_base);
   const fs::path dir = base.has_parent_path() ? base.parent_path() : fs::path(".");
   const std::string name = base.filename().string();

@@ -84,7 +84,13 @@ QcReading ParseQcReading(std::string_view name) {
 }
 
 const char* ToString(QcReading reading) {
-  return reading == QcReading::kPrinted ? "printed" : "energy";
+  switch (reading) {
+    case QcReading::kPrinted:
+      return "printed";
+    case QcReading::kEnergy:
+      return "energy";
+  }
+  return "unknown";
 }
 
 double AugmentedQ66(const HarrisonSaturation& sat, double x6, double R11, QcReading reading) {

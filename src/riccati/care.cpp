@@ -43,18 +43,53 @@ const char* ToString(CareStatus status) {
   return "unknown";
 }
 
+CareStatus ParseCareStatus(std::string_view name, std::string_view field) {
+  return internal::ParseName(
+      name, field,
+      {CareStatus::kSuccess, CareStatus::kNotSolved, CareStatus::kNonFiniteInput,
+       CareStatus::kRNotPositiveDefinite, CareStatus::kQNotSymmetric, CareStatus::kNotStabilisable,
+       CareStatus::kImaginaryAxisEigenvalues, CareStatus::kSingularSolutionBasis,
+       CareStatus::kInaccurate, CareStatus::kBackendFailure, CareStatus::kPrecisionExhausted});
+}
+
 const char* ToString(CareMethod method) {
   switch (method) {
     case CareMethod::kHamiltonianSchur:
       return "hamiltonian-schur";
     case CareMethod::kSlicotSb02od:
       return "slicot-sb02od";
-    case CareMethod::kWarmNewton:
+  }
+  return "unknown";
+}
+
+CareMethod ParseCareMethod(std::string_view name, std::string_view field) {
+  return internal::ParseName(name, field,
+                             {CareMethod::kHamiltonianSchur, CareMethod::kSlicotSb02od});
+}
+
+const char* ToString(CareOrigin origin) {
+  switch (origin) {
+    case CareOrigin::kHamiltonianSchur:
+      return "hamiltonian-schur";
+    case CareOrigin::kSlicotSb02od:
+      return "slicot-sb02od";
+    case CareOrigin::kWarmNewton:
       return "warm-newton";
-    case CareMethod::kMultiprecision:
+    case CareOrigin::kMultiprecision:
       return "multiprecision";
   }
   return "unknown";
+}
+
+CareOrigin ParseCareOrigin(std::string_view name, std::string_view field) {
+  return internal::ParseName(name, field,
+                             {CareOrigin::kHamiltonianSchur, CareOrigin::kSlicotSb02od,
+                              CareOrigin::kWarmNewton, CareOrigin::kMultiprecision});
+}
+
+CareOrigin OriginOf(CareMethod method) {
+  return method == CareMethod::kSlicotSb02od ? CareOrigin::kSlicotSb02od
+                                             : CareOrigin::kHamiltonianSchur;
 }
 
 bool CareOptions::IsValid(std::string* why) const {
@@ -63,8 +98,8 @@ bool CareOptions::IsValid(std::string* why) const {
     return false;
   };
   if (method != CareMethod::kHamiltonianSchur && method != CareMethod::kSlicotSb02od)
-    return fail(
-        fmt::format("method must be hamiltonian-schur or slicot-sb02od, got {}", ToString(method)));
+    return fail(fmt::format("method must be hamiltonian-schur or slicot-sb02od, got {}",
+                            static_cast<int>(method)));
   if (refinement_steps < 0 || refinement_steps > 20)
     return fail(fmt::format("refinement_steps must be in [0, 20], got {}", refinement_steps));
   if (max_adaptive_refinement_steps < 0 || max_adaptive_refinement_steps > 20)
@@ -87,7 +122,7 @@ void CareOptions::Validate() const {
 
 std::string CareSummary::BriefReport() const {
   // Only what was computed: a failed solve has no residual or closed loop to report.
-  std::string out = fmt::format("CARE {} ({})", ToString(status), ToString(method));
+  std::string out = fmt::format("CARE {} ({})", ToString(status), ToString(origin));
   if (relative_residual >= 0.0) out += fmt::format(": relative residual {:.3e}", relative_residual);
   if (rcond >= 0.0) out += fmt::format(", rcond {:.3e}", rcond);
   if (status == CareStatus::kSuccess || status == CareStatus::kInaccurate)
@@ -261,7 +296,7 @@ void SolveCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
   options.Validate();
   // Reset in place: clear() and a same-size resize keep their storage.
   summary.status = CareStatus::kNotSolved;
-  summary.method = options.method;
+  summary.origin = OriginOf(options.method);
   summary.message.clear();
   summary.relative_residual = -1.0;
   summary.rcond = -1.0;

@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "care_internal.hpp"
+#include "nfoc/error.hpp"
 
 namespace nfoc {
 
@@ -22,6 +23,13 @@ const char* ToString(FixedCareStop stop) {
       return "not_certified";
   }
   return "unknown";
+}
+
+FixedCareStop ParseFixedCareStop(std::string_view name, std::string_view field) {
+  return internal::ParseName(
+      name, field,
+      {FixedCareStop::kConverged, FixedCareStop::kNotFinite, FixedCareStop::kSingularOperator,
+       FixedCareStop::kNoConvergence, FixedCareStop::kNotCertified});
 }
 
 namespace {

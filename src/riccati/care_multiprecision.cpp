@@ -30,6 +30,10 @@ bool MultiprecisionCareOptions::IsValid(std::string* why) const {
   return true;
 }
 
+void MultiprecisionCareOptions::Validate() const {
+  if (std::string why; !IsValid(&why)) throw InputError("MultiprecisionCareOptions", why);
+}
+
 namespace {
 
 constexpr mpfr_rnd_t kRnd = MPFR_RNDN;

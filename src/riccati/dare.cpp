@@ -37,10 +37,23 @@ const char* ToString(DareStatus status) {
   return "unknown";
 }
 
+DareStatus ParseDareStatus(std::string_view name, std::string_view field) {
+  return internal::ParseName(
+      name, field,
+      {DareStatus::kSuccess, DareStatus::kNotSolved, DareStatus::kNonFiniteInput,
+       DareStatus::kRNotPositiveDefinite, DareStatus::kQNotSymmetric,
+       DareStatus::kUnitCircleEigenvalues, DareStatus::kSingularSolutionBasis,
+       DareStatus::kInaccurate, DareStatus::kBackendFailure});
+}
+
 bool DareOptions::IsValid(std::string* why) const {
   if (residual_tolerance > 0.0 && residual_tolerance <= 1.0) return true;
   if (why) *why = fmt::format("residual_tolerance must be in (0, 1], got {}", residual_tolerance);
   return false;
+}
+
+void DareOptions::Validate() const {
+  if (std::string why; !IsValid(&why)) throw InputError("DareOptions", why);
 }
 
 std::string DareSummary::BriefReport() const {

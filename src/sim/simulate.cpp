@@ -22,6 +22,10 @@ const char* ToString(Integrator integrator) {
   return "unknown";
 }
 
+Integrator ParseIntegrator(std::string_view name, std::string_view field) {
+  return internal::ParseName(name, field, {Integrator::kRk4, Integrator::kAdaptive});
+}
+
 const char* ToString(Record record) {
   switch (record) {
     case Record::kTrajectory:
@@ -30,6 +34,10 @@ const char* ToString(Record record) {
       return "summary";
   }
   return "unknown";
+}
+
+Record ParseRecord(std::string_view name, std::string_view field) {
+  return internal::ParseName(name, field, {Record::kTrajectory, Record::kSummary});
 }
 
 const char* ToString(RunStatus status) {
@@ -44,6 +52,12 @@ const char* ToString(RunStatus status) {
       return "control_failed";
   }
   return "unknown";
+}
+
+RunStatus ParseRunStatus(std::string_view name, std::string_view field) {
+  return internal::ParseName(name, field,
+                             {RunStatus::kCompleted, RunStatus::kDiverged, RunStatus::kNonFinite,
+                              RunStatus::kControlFailed});
 }
 
 bool SimulationOptions::IsValid(std::string* why) const {

@@ -80,13 +80,13 @@ BasinCell RunBasinCell(TwrExperiment& experiment, const BasinOptions& options, d
   run.pitch_rate_deg_s = pitch_rate_deg_s;
   run.sim.record = Record::kSummary;  // a cell needs the last time |psi| >= 1 deg, not x, u, v
   auto* nfoc = dynamic_cast<NfocController*>(&experiment.controller());
-  const long fallbacks_before = nfoc ? nfoc->warm_fallbacks() : 0;
+  const long fallbacks_before = nfoc ? nfoc->stats().warm_fallbacks : 0;
   const TwrRunResult r = experiment.Run(run);
   BasinCell c;
   c.stable = r.stable;
   c.status = r.sim.status;
   c.stop_time_s = r.sim.stop_time;
-  c.fallbacks = nfoc ? nfoc->warm_fallbacks() - fallbacks_before : 0;
+  c.fallbacks = nfoc ? nfoc->stats().warm_fallbacks - fallbacks_before : 0;
   c.numerics = r.numerics();
   if (r.stable) {
     // The last sample with |psi| >= final_pitch_deg (RunTwr's threshold on summary row 1);

@@ -36,7 +36,13 @@ ControllerKind ParseControllerKind(std::string_view name) {
 }
 
 const char* ToString(ControllerKind kind) {
-  return kind == ControllerKind::kLoc ? "loc" : "nfoc";
+  switch (kind) {
+    case ControllerKind::kLoc:
+      return "loc";
+    case ControllerKind::kNfoc:
+      return "nfoc";
+  }
+  return "unknown";
 }
 
 ControllerDesign DesignTwrController(ControllerKind kind, const TwrModel& model,

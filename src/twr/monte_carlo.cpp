@@ -117,6 +117,26 @@ int DelayInSteps(double delay_s, double dt) {
   return static_cast<int>(k);
 }
 
+bool PitchSearchOptions::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (!enabled) return {};
+    if (!(hi_deg > lo_deg))
+      return FieldError{"hi", fmt::format("must exceed lo ({} <= {})", hi_deg, lo_deg)};
+    if (FieldError e = internal::CheckPositive("resolution", resolution_deg)) return e;
+    if (FieldError e = internal::CheckPositive("scan_step", scan_step_deg)) return e;
+    if (scan_step_deg < resolution_deg)
+      return FieldError{"scan_step", "must be at least the resolution"};
+    if ((hi_deg - lo_deg) / resolution_deg > 1e6)
+      return FieldError{"resolution", "gives more than 1e6 grid points"};
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
+void PitchSearchOptions::Validate() const {
+  internal::ThrowIfInvalid(internal::FirstError(*this));
+}
+
 bool MonteCarloOptions::IsValid(std::string* why) const {
   const auto check = [&]() -> FieldError {
     if (FieldError e = internal::Caught([&] { scenario.Validate(); })) return e;
@@ -136,15 +156,7 @@ bool MonteCarloOptions::IsValid(std::string* why) const {
       // Every pitch searched is a run's start.
       if (FieldError e = run.criterion.CheckInitialPitch(search.lo_deg, "lo")) return e;
       if (FieldError e = run.criterion.CheckInitialPitch(search.hi_deg, "hi")) return e;
-      if (!(search.hi_deg > search.lo_deg))
-        return FieldError{"hi",
-                          fmt::format("must exceed lo ({} <= {})", search.hi_deg, search.lo_deg)};
-      if (FieldError e = internal::CheckPositive("resolution", search.resolution_deg)) return e;
-      if (FieldError e = internal::CheckPositive("scan_step", search.scan_step_deg)) return e;
-      if (search.scan_step_deg < search.resolution_deg)
-        return FieldError{"scan_step", "must be at least the resolution"};
-      if ((search.hi_deg - search.lo_deg) / search.resolution_deg > 1e6)
-        return FieldError{"resolution", "gives more than 1e6 grid points"};
+      if (FieldError e = internal::FirstError(search)) return e;
     }
     return {};
   };
@@ -178,7 +190,7 @@ MonteCarloRun RunPlant(const MonteCarloOptions& o, const RobotSpec& plant, std::
   run.sim.record = Record::kSummary;  // metrics and verdict only, no trajectory
   TwrRunResult r = RunTwr(e->plant(), measured, run);
   if (const auto* nfoc = dynamic_cast<const NfocController*>(&e->controller()))
-    r.precision = nfoc->precision_counts();
+    r.precision = nfoc->stats().precision;
 
   MonteCarloRun out;
   out.index = index;

@@ -32,12 +32,21 @@ StabilityProbe MakeTwrProbe(const TwrScenario& scenario, const TwrRunOptions& ru
   };
 }
 
+bool StepLadderOptions::IsValid(std::string* why) const {
+  FieldError e = internal::CheckPositive("dt", first_dt);
+  if (!e) e = internal::CheckPositive("min_dt", min_dt);
+  return internal::ReportValid(e, why);
+}
+
+void StepLadderOptions::Validate() const {
+  internal::ThrowIfInvalid(internal::FirstError(*this));
+}
+
 RangeLadderResult FindStabilisationLimitOverSteps(const TwrScenario& scenario,
                                                   const TwrRunOptions& run,
                                                   const RangeSearchOptions& options,
                                                   const StepLadderOptions& ladder) {
-  internal::RequirePositive("dt", ladder.first_dt);
-  internal::RequirePositive("min_dt", ladder.min_dt);
+  ladder.Validate();
   options.Validate();
   run.criterion.Validate();
   // Every pitch searched is a run's start.

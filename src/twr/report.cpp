@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "nfoc/error.hpp"
 #include "nfoc/io/csv.hpp"
 
 namespace nfoc {
@@ -26,6 +27,12 @@ const char* ToString(ClaimOutcome outcome) {
       return "ours_only";
   }
   return "unknown";
+}
+
+ClaimOutcome ParseClaimOutcome(std::string_view name, std::string_view field) {
+  return internal::ParseName(name, field,
+                             {ClaimOutcome::kMatches, ClaimOutcome::kDiffers,
+                              ClaimOutcome::kNotReproducible, ClaimOutcome::kOursOnly});
 }
 
 namespace {

@@ -81,11 +81,20 @@ std::optional<double> SettlingTime(const Time& t, const SimulationSummary& s, st
 
 }  // namespace
 
+bool TwrRunOptions::IsValid(std::string* why) const {
+  FieldError e = internal::FirstError(criterion);
+  if (!e) e = criterion.CheckInitialPitch(pitch_deg);
+  if (!e) e = internal::CheckFinite("pitch_rate", pitch_rate_deg_s);
+  if (!e) e = internal::CheckFinite("reference", reference_deg);
+  return internal::ReportValid(e, why);
+}
+
+void TwrRunOptions::Validate() const {
+  internal::ThrowIfInvalid(internal::FirstError(*this));
+}
+
 TwrRunResult RunTwr(const SdcPlant& plant, Controller& controller, const TwrRunOptions& options) {
-  options.criterion.Validate();
-  options.criterion.RequireInitialPitch(options.pitch_deg);
-  internal::RequireFinite("pitch_rate", options.pitch_rate_deg_s);
-  internal::RequireFinite("reference", options.reference_deg);
+  options.Validate();
   if (plant.state_dim() < 4) throw InputError("plant", "needs at least the four TWR states");
 
   TwrRunResult result;

@@ -17,7 +17,13 @@ SensorSet ParseSensorSet(std::string_view name) {
 }
 
 const char* ToString(SensorSet set) {
-  return set == SensorSet::kIdeal ? "ideal" : "ev3";
+  switch (set) {
+    case SensorSet::kIdeal:
+      return "ideal";
+    case SensorSet::kEv3:
+      return "ev3";
+  }
+  return "unknown";
 }
 
 EstimatorKind ParseEstimator(std::string_view name) {
@@ -36,7 +42,7 @@ const char* ToString(EstimatorKind kind) {
     case EstimatorKind::kEkf:
       return "ekf";
   }
-  return "?";
+  return "unknown";
 }
 
 bool GyroEstimatorOptions::IsValid(std::string* why) const {

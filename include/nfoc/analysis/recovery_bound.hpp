@@ -23,6 +23,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
@@ -101,6 +102,9 @@ struct RecoveryOptions {
   double defect_tolerance = 1e-10;
   int max_iterations = 3000;
   /// @p dim: the dynamics' state dimension. @throws InputError naming the field.
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range for a @p dim-dimensional box; Validate(dim) throws that as InputError(field, what).
+  bool IsValid(int dim, std::string* why) const;
   void Validate(int dim) const;
 };
 
@@ -110,6 +114,8 @@ enum class RecoveryStatus {
   kSolverFailed,    ///< IPOPT stopped without a solution (iterations, restoration, ...)
 };
 const char* ToString(RecoveryStatus status);
+/// Inverts ToString. @throws InputError(field) for any other name, listing the accepted ones.
+RecoveryStatus ParseRecoveryStatus(std::string_view name, std::string_view field = "status");
 
 struct RecoverySolution {
   RecoveryStatus status = RecoveryStatus::kSolverFailed;
@@ -144,6 +150,9 @@ struct RecoveryBoundOptions {
   double resolution = 1e-3;  ///< stop when hi - lo <= resolution; > 0
   RecoveryOptions recovery;
   /// @throws InputError naming the field.
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range for a @p dim-dimensional box; Validate(dim) throws that as InputError(field, what).
+  bool IsValid(int dim, std::string* why) const;
   void Validate(int dim) const;
 };
 
@@ -162,6 +171,9 @@ enum class RecoveryBoundStatus {
   kSolverFailed,     ///< the solver failed at failed_at (why: failure_reason); no bound
 };
 const char* ToString(RecoveryBoundStatus status);
+/// Inverts ToString. @throws InputError(field) for any other name, listing the accepted ones.
+RecoveryBoundStatus ParseRecoveryBoundStatus(std::string_view name,
+                                             std::string_view field = "status");
 
 struct RecoveryBoundResult {
   RecoveryBoundStatus status = RecoveryBoundStatus::kSolverFailed;

@@ -75,6 +75,22 @@ struct PrecisionCounts {
   void Add(const PrecisionCounts& other);
 };
 
+/// What an NfocController's updates did (NfocController::stats()), for sweeps, benchmarks and
+/// tuning. The warm counters run from construction; the precision counts from the last Reset().
+struct NfocStats {
+  /// Updates solved by the warm path, and updates where it was tried but the reference solve
+  /// had to be used. Updates without a previous usable P count in neither.
+  long warm_solves = 0;
+  long warm_fallbacks = 0;
+  /// Over the fixed-size (n <= 8) warm solves: correction steps taken, and how many of them
+  /// refactorised the Lyapunov operator (the expensive kind).
+  long warm_steps = 0;
+  long warm_factorisations = 0;
+  /// Updates by the precision that certified them, since the last Reset() (Simulate resets at
+  /// the start of every run, so these are a run's own).
+  PrecisionCounts precision;
+};
+
 namespace internal {
 class FastCarePath;  // the fixed-size warm path, one instantiation per n <= 8
 }
@@ -103,21 +119,16 @@ class NfocController final : public Controller {
   /// near the imaginary axis, a singular basis, an inaccurate result). @throws InputError.
   void set_precision(const PrecisionOptions& options);
   const PrecisionOptions& precision() const { return precision_; }
-  /// Since the last Reset() (Simulate resets at the start of every run).
+  /// stats().precision.
   PrecisionCounts precision_counts() const;
 
   /// Warm start in front of the reference solve (on by default, see WarmStartOptions).
   /// @throws InputError for a tolerance outside (0, 1) or max_iterations outside [1, 20].
   void set_warm_start(const WarmStartOptions& options);
   const WarmStartOptions& warm_start() const { return warm_; }
-  /// Updates solved by the warm path, and updates where it was tried but the reference solve
-  /// had to be used, since construction. Updates without a previous usable P count in neither.
-  long warm_solves() const { return warm_solves_; }
-  long warm_fallbacks() const { return warm_fallbacks_; }
-  /// Over the fixed-size warm solves since construction: correction steps taken, and how many of
-  /// them refactorised the Lyapunov operator (the expensive kind). For benchmarks and tuning.
-  long warm_steps() const { return warm_steps_; }
-  long warm_factorisations() const { return warm_factorisations_; }
+
+  /// The counters of the updates so far (see NfocStats for what each counts and since when).
+  NfocStats stats() const;
 
   /// The Riccati solution P of the last update (valid when last_summary() is usable).
   const Eigen::MatrixXd& riccati_solution() const { return ws_.P; }

@@ -17,6 +17,7 @@
 #include <csignal>
 #include <cstdio>
 #include <string>
+#include <string_view>
 
 #include "nfoc/control/controller.hpp"
 #include "nfoc/ev3/sysfs.hpp"
@@ -66,6 +67,8 @@ enum class RunEnd {
   kActuatorError,     ///< a motor write failed
 };
 const char* ToString(RunEnd end);
+/// Inverts ToString. @throws InputError(field) for any other name, listing the accepted ones.
+RunEnd ParseRunEnd(std::string_view name, std::string_view field = "end");
 /// 0 for kCompleted and kStopRequested (the owner's normal ways out), else 1.
 int ExitCode(RunEnd end);
 

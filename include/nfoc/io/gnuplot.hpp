@@ -16,6 +16,11 @@ struct GnuplotOptions {
   std::string program = "gnuplot";  ///< looked up on PATH unless it contains a '/'
   bool png = true;
   bool svg = true;
+
+  /// False, and "figure: what was expected" in *why (when given), when no format is asked for
+  /// or the size is not positive; Validate() throws that as InputError("figure", what).
+  bool IsValid(std::string* why) const;
+  void Validate() const;
 };
 
 enum class GnuplotStatus {
@@ -24,6 +29,8 @@ enum class GnuplotStatus {
   kFailed,    ///< it ran and failed (a script error, a killed process) or wrote no figure
 };
 const char* ToString(GnuplotStatus status);
+/// Inverts ToString. @throws InputError(field) for any other name, listing the accepted ones.
+GnuplotStatus ParseGnuplotStatus(std::string_view name, std::string_view field = "status");
 
 struct GnuplotResult {
   GnuplotStatus status = GnuplotStatus::kOk;

@@ -7,6 +7,7 @@
 // is a status, never an exception. Bad dimensions, and an R that cannot be inverted, are bad
 // input and throw InputError.
 #include <string>
+#include <string_view>
 
 #include <Eigen/Core>
 
@@ -32,18 +33,40 @@ enum class CareStatus {
 
 /// Stable lower-case name, used in JSON output ("success", "not_stabilisable", ...).
 const char* ToString(CareStatus status);
+/// Inverts ToString. @throws InputError(field) for any other name, listing the accepted ones.
+CareStatus ParseCareStatus(std::string_view name, std::string_view field = "status");
 
+/// The backend SolveCare is asked to use (CareOptions::method).
 enum class CareMethod {
   kHamiltonianSchur,  ///< Laub's method: ordered real Schur form of the Hamiltonian (LAPACK dgees)
   kSlicotSb02od,      ///< SLICOT SB02OD: generalised Schur of the extended pencil, with scaling
-  /// Reported by NfocController's warm path (FixedCareSolver), never a SolveCare option: Newton
-  /// from the previous P, closed loop certified by Lyapunov, eigenvalues not computed.
+};
+/// "hamiltonian-schur" or "slicot-sb02od".
+const char* ToString(CareMethod method);
+/// Inverts ToString. @throws InputError(field) for any other name, listing the accepted ones.
+CareMethod ParseCareMethod(std::string_view name, std::string_view field = "method");
+
+/// How the P a CareSummary describes was produced (CareSummary::origin): the SolveCare backend
+/// that ran, or one of NfocController's own paths. Not an option: a caller can only ask for a
+/// CareMethod.
+enum class CareOrigin {
+  kHamiltonianSchur,  ///< SolveCare with CareMethod::kHamiltonianSchur
+  kSlicotSb02od,      ///< SolveCare with CareMethod::kSlicotSb02od, or SLICOT's DARE (DiscreteLqr)
+  /// NfocController's warm path: Newton from the previous update's P. For n <= 8
+  /// (FixedCareSolver) the closed loop is certified Hurwitz by a Lyapunov function and its
+  /// eigenvalues are not computed (NaN); beyond, Newton-Kleinman steps on the reference
+  /// workspace, with the closed-loop eigenvalues computed.
   kWarmNewton,
-  /// Reported by NfocController where double precision failed: MultiprecisionCareSolver
-  /// (Newton-Kleinman in MPFR, certified by a Lyapunov function) at CareSummary::precision_bits.
+  /// NfocController where double precision failed: MultiprecisionCareSolver (Newton-Kleinman in
+  /// MPFR, certified by a Lyapunov function) at CareSummary::precision_bits.
   kMultiprecision,
 };
-const char* ToString(CareMethod method);
+/// "hamiltonian-schur", "slicot-sb02od", "warm-newton" or "multiprecision" (the JSON "method").
+const char* ToString(CareOrigin origin);
+/// Inverts ToString. @throws InputError(field) for any other name, listing the accepted ones.
+CareOrigin ParseCareOrigin(std::string_view name, std::string_view field = "origin");
+/// The origin a SolveCare with @p method reports.
+CareOrigin OriginOf(CareMethod method);
 
 struct CareOptions {
   CareMethod method = CareMethod::kHamiltonianSchur;
@@ -74,7 +97,8 @@ struct CareOptions {
 
 struct CareSummary {
   CareStatus status = CareStatus::kNotSolved;
-  CareMethod method = CareMethod::kHamiltonianSchur;
+  /// How P was produced.
+  CareOrigin origin = CareOrigin::kHamiltonianSchur;
   /// Empty on success. The default is short enough for the small-string buffer, so a fresh
   /// summary costs no heap allocation for it.
   std::string message = "not solved";
@@ -82,10 +106,10 @@ struct CareSummary {
   double relative_residual = -1.0;
   /// Reciprocal condition number of U11 (Hamiltonian) or SLICOT's RCOND.
   double rcond = -1.0;
-  /// Eigenvalues of A - B K (from the stable invariant subspace). NaN when not computed: the warm
-  /// path (its closed loop is certified Hurwitz by a Lyapunov function instead), and every failed
-  /// solve that formed no P (any status but kSuccess and kInaccurate, whose values are those of the
-  /// rejected P).
+  /// Eigenvalues of A - B K (from the stable invariant subspace). NaN when not computed: the
+  /// n <= 8 warm path and the multiprecision one (their closed loop is certified Hurwitz by a
+  /// Lyapunov function instead), and every failed solve that formed no P (any status but
+  /// kSuccess and kInaccurate, whose values are those of the rejected P).
   Eigen::VectorXcd closed_loop_eigenvalues;
   /// Largest real part of those: negative when the closed loop is stable; NaN when not computed.
   double spectral_abscissa = 0.0;

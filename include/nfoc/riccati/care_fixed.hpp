@@ -15,6 +15,8 @@
 // a bound from a diagonal Q); the stabilising solution is the only one with that property, so an
 // accepted P is the stabilising P to that accuracy. Anything else is a typed stop, and the caller
 // falls back to the reference solver.
+#include <string_view>
+
 #include <Eigen/Core>
 
 namespace nfoc {
@@ -28,6 +30,8 @@ enum class FixedCareStop {
   kNotCertified,      ///< converged, but P or -(Ac'P + P Ac) is not positive definite
 };
 const char* ToString(FixedCareStop stop);
+/// Inverts ToString. @throws InputError(field) for any other name, listing the accepted ones.
+FixedCareStop ParseFixedCareStop(std::string_view name, std::string_view field = "stop");
 
 struct FixedCareOptions {
   /// Accept P when CareRelativeResidual (the reference's definition) is at or below this.

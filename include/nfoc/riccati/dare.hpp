@@ -9,6 +9,7 @@
 // The style of care.hpp: Options in, Summary out, a numerical failure is a status, never an
 // exception; only wrong sizes throw InputError.
 #include <string>
+#include <string_view>
 
 #include <Eigen/Core>
 
@@ -27,6 +28,8 @@ enum class DareStatus {
 };
 /// Stable lower-case name ("success", "unit_circle_eigenvalues", ...).
 const char* ToString(DareStatus status);
+/// Inverts ToString. @throws InputError(field) for any other name, listing the accepted ones.
+DareStatus ParseDareStatus(std::string_view name, std::string_view field = "status");
 
 struct DareOptions {
   /// kInaccurate above this relative residual (see DareSummary::relative_residual).

@@ -10,6 +10,7 @@
 // between samples the plant is integrated by RK4 steps of dt or by Dormand-Prince under the held
 // control. This is how a digital controller (the EV3's 4 ms loop) acts on the robot.
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
@@ -21,6 +22,8 @@ namespace nfoc {
 
 enum class Integrator { kRk4, kAdaptive };
 const char* ToString(Integrator integrator);
+/// Inverts ToString. @throws InputError(field) for any other name, listing the accepted ones.
+Integrator ParseIntegrator(std::string_view name, std::string_view field = "integrator");
 
 enum class RunStatus {
   kCompleted,      ///< reached the end time
@@ -29,6 +32,8 @@ enum class RunStatus {
   kControlFailed,  ///< the controller could not form a control (its CARE summary says why)
 };
 const char* ToString(RunStatus status);
+/// Inverts ToString. @throws InputError(field) for any other name, listing the accepted ones.
+RunStatus ParseRunStatus(std::string_view name, std::string_view field = "status");
 
 /// What a run keeps of its samples.
 enum class Record {
@@ -40,6 +45,8 @@ enum class Record {
   kSummary,
 };
 const char* ToString(Record record);
+/// Inverts ToString. @throws InputError(field) for any other name, listing the accepted ones.
+Record ParseRecord(std::string_view name, std::string_view field = "record");
 
 /// |x(index)| > limit stops the run as diverged.
 struct DivergenceBound {

@@ -78,6 +78,13 @@ struct PitchSearchOptions {
   double hi_deg = 90.0;
   double scan_step_deg = 15.0;
   double resolution_deg = 0.5;
+
+  /// When enabled: hi > lo, a positive resolution and scan step, the step at least the
+  /// resolution, at most 1e6 grid points. False, and "field: what" in *why (when given),
+  /// otherwise; Validate() throws that as InputError(field, what). That both ends are starts the
+  /// stability criterion can judge is MonteCarloOptions' to check.
+  bool IsValid(std::string* why) const;
+  void Validate() const;
 };
 
 struct MonteCarloOptions {

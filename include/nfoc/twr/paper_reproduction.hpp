@@ -3,6 +3,7 @@
 // printed value, the time-series figures redrawn, all written to one directory.
 #include <functional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace nfoc {
@@ -16,6 +17,8 @@ enum class ClaimOutcome {
 };
 /// "matches", "differs", "not_reproducible", "ours_only": stable, used in claims.json.
 const char* ToString(ClaimOutcome outcome);
+/// Inverts ToString. @throws InputError(field) for any other name, listing the accepted ones.
+ClaimOutcome ParseClaimOutcome(std::string_view name, std::string_view field = "outcome");
 
 /// The section of the claims measured on the robot as it really is (issue 17): the report gives
 /// them a table of their own under this heading.

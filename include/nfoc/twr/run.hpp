@@ -47,6 +47,12 @@ struct TwrRunOptions {
   /// Record::kTrajectory.
   SimulationOptions sim;
   StabilityCriterion criterion;
+
+  /// False, and "field: what was expected" in *why (when given), for a bad criterion, an initial
+  /// pitch outside it ("pitch") or a non-finite pitch rate or reference; Validate() throws that
+  /// as InputError(field, what). sim is Simulate's to check, once RunTwr has completed it.
+  bool IsValid(std::string* why) const;
+  void Validate() const;
 };
 
 /// Settling times use a 2 % band of each signal's peak excursion: the last time |psi| exceeds
