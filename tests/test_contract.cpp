@@ -129,6 +129,11 @@ TEST(OptionsContract, CoreOptions) {
   std::string precision_why;
   ASSERT_FALSE(precision.IsValid(&precision_why));
   ExpectContract(precision, "precision", "precision: " + precision_why, true);
+  FixedCareOptions fixed;
+  fixed.min_steps = fixed.max_steps + 1;
+  ExpectContract(fixed, "FixedCareOptions",
+                 "FixedCareOptions: min_steps must be in [0, max_steps = 6], got 7", true);
+
   WarmStartOptions warm;
   warm.max_iterations = 0;
   ExpectContract(warm, "WarmStartOptions",

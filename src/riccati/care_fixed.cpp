@@ -3,6 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <string>
+#include <utility>
+
+#include <fmt/format.h>
 
 #include "care_internal.hpp"
 #include "nfoc/error.hpp"
@@ -23,6 +27,27 @@ const char* ToString(FixedCareStop stop) {
       return "not_certified";
   }
   return "unknown";
+}
+
+bool FixedCareOptions::IsValid(std::string* why) const {
+  std::string bad;
+  if (!(residual_tolerance > 0.0 && residual_tolerance < 1.0))
+    bad = fmt::format("residual_tolerance must be in (0, 1), got {}", residual_tolerance);
+  else if (!(correction_tolerance > 0.0 && std::isfinite(correction_tolerance)))
+    bad = fmt::format("correction_tolerance must be finite and > 0, got {}", correction_tolerance);
+  else if (max_steps < 0 || max_steps > 1000)
+    bad = fmt::format("max_steps must be in [0, 1000], got {}", max_steps);
+  else if (min_steps < 0 || min_steps > max_steps)
+    bad = fmt::format("min_steps must be in [0, max_steps = {}], got {}", max_steps, min_steps);
+  else if (!(refactor_ratio >= 0.0 && refactor_ratio <= 1.0))
+    bad = fmt::format("refactor_ratio must be in [0, 1], got {}", refactor_ratio);
+  if (bad.empty()) return true;
+  if (why) *why = std::move(bad);
+  return false;
+}
+
+void FixedCareOptions::Validate() const {
+  if (std::string why; !IsValid(&why)) throw InputError("FixedCareOptions", why);
 }
 
 FixedCareStop ParseFixedCareStop(std::string_view name, std::string_view field) {

@@ -15,6 +15,7 @@
 // a bound from a diagonal Q); the stabilising solution is the only one with that property, so an
 // accepted P is the stabilising P to that accuracy. Anything else is a typed stop, and the caller
 // falls back to the reference solver.
+#include <string>
 #include <string_view>
 
 #include <Eigen/Core>
@@ -51,6 +52,14 @@ struct FixedCareOptions {
   /// known: 4 P - 6 P1 + 4 P2 - P3) when that has the smaller residual. While it keeps winning
   /// within one step, only its residual is computed.
   bool extrapolate = true;
+
+  /// residual_tolerance in (0, 1), correction_tolerance > 0, max_steps in [0, 1000], min_steps
+  /// in [0, max_steps], refactor_ratio in [0, 1]: false and a message naming the field
+  /// otherwise. Solve assumes valid options (it is the inner loop, and NfocController forms them
+  /// from a validated WarmStartOptions): a caller with options of its own checks them once.
+  bool IsValid(std::string* why) const;
+  /// @throws InputError("FixedCareOptions", why) when !IsValid(&why).
+  void Validate() const;
 };
 
 struct FixedCareSummary {
