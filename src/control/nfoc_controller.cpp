@@ -37,6 +37,10 @@ bool PrecisionOptions::IsValid(std::string* why) const {
   return true;
 }
 
+void PrecisionOptions::Validate() const {
+  if (std::string why; !IsValid(&why)) throw InputError("precision", why);
+}
+
 std::string PrecisionOptions::ToString() const {
   switch (mode) {
     case PrecisionMode::kAuto:
@@ -249,7 +253,7 @@ NfocController::NfocController(const SdcPlant& plant, const Eigen::MatrixXd& Q,
       fast_(internal::MakeFastCarePath(plant.state_dim(), plant.input_dim())) {
   internal::RequireSize("Q", Q_, plant.state_dim(), plant.state_dim());
   internal::RequireSize("R", R_, plant.input_dim(), plant.input_dim());
-  if (std::string why; !options_.IsValid(&why)) throw InputError("CareOptions", why);
+  options_.Validate();
   weights_symmetric_ = internal::IsSymmetric(Q_) && internal::IsSymmetric(R_);
 }
 
@@ -263,7 +267,7 @@ void NfocController::CertifiedSummary(double residual, int steps) {
   if (summary_certified_) return;  // the rest is what the last warm solve wrote
   summary_certified_ = true;
   summary_.status = CareStatus::kSuccess;
-  summary_.method = CareMethod::kWarmNewton;
+  summary_.origin = CareOrigin::kWarmNewton;
   summary_.message.clear();
   summary_.rcond = -1.0;  // no U11 in this path
   summary_.closed_loop_eigenvalues.setConstant(
@@ -289,13 +293,23 @@ bool NfocController::TryFixedSizeUpdate() {
   return true;
 }
 
+bool WarmStartOptions::IsValid(std::string* why) const {
+  std::string bad;
+  if (!(residual_tolerance > 0.0 && residual_tolerance < 1.0))
+    bad = fmt::format("residual_tolerance must be in (0, 1), got {}", residual_tolerance);
+  else if (max_iterations < 1 || max_iterations > 20)
+    bad = fmt::format("max_iterations must be in [1, 20], got {}", max_iterations);
+  if (bad.empty()) return true;
+  if (why) *why = std::move(bad);
+  return false;
+}
+
+void WarmStartOptions::Validate() const {
+  if (std::string why; !IsValid(&why)) throw InputError("WarmStartOptions", why);
+}
+
 void NfocController::set_warm_start(const WarmStartOptions& options) {
-  if (!(options.residual_tolerance > 0.0 && options.residual_tolerance < 1.0))
-    throw InputError("WarmStartOptions", fmt::format("residual_tolerance must be in (0, 1), got {}",
-                                                     options.residual_tolerance));
-  if (options.max_iterations < 1 || options.max_iterations > 20)
-    throw InputError("WarmStartOptions", fmt::format("max_iterations must be in [1, 20], got {}",
-                                                     options.max_iterations));
+  options.Validate();
   warm_ = options;
 }
 
@@ -341,7 +355,7 @@ bool NfocController::TryWarmUpdate() {
 
   summary_certified_ = false;
   summary_.status = CareStatus::kSuccess;
-  summary_.method = options_.method;
+  summary_.origin = CareOrigin::kWarmNewton;
   summary_.message.clear();
   summary_.relative_residual = residual;
   summary_.rcond = -1.0;  // no U11 in this path
@@ -468,7 +482,7 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
   ws_.P = mp_->P();
   ws_.K = mp_->K();
   summary_.status = CareStatus::kSuccess;
-  summary_.method = CareMethod::kMultiprecision;
+  summary_.origin = CareOrigin::kMultiprecision;
   summary_.message.clear();
   summary_.relative_residual = s->relative_residual;
   summary_.rcond = -1.0;
@@ -482,8 +496,16 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
 }
 
 void NfocController::set_precision(const PrecisionOptions& options) {
-  if (std::string why; !options.IsValid(&why)) throw InputError("precision", why);
+  options.Validate();
   precision_ = options;
+}
+
+NfocStats NfocController::stats() const {
+  return {.warm_solves = warm_solves_,
+          .warm_fallbacks = warm_fallbacks_,
+          .warm_steps = warm_steps_,
+          .warm_factorisations = warm_factorisations_,
+          .precision = precision_counts()};
 }
 
 PrecisionCounts NfocController::precision_counts() const {

@@ -13,23 +13,32 @@
 
 namespace nfoc {
 
+bool TwrWeights::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (Q.size() != 5)
+      return FieldError{"weights.Q", fmt::format("needs 5 entries, got {}", Q.size())};
+    if (R.size() != 2)
+      return FieldError{"weights.R", fmt::format("needs 2 entries, got {}", R.size())};
+    for (Eigen::Index i = 0; i < Q.size(); ++i)
+      if (FieldError e = internal::CheckNonNegative(fmt::format("weights.Q[{}]", i), Q(i)))
+        return e;
+    for (Eigen::Index i = 0; i < R.size(); ++i)
+      if (FieldError e = internal::CheckPositive(fmt::format("weights.R[{}]", i), R(i))) return e;
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
 void TwrWeights::Validate() const {
-  if (Q.size() != 5)
-    throw InputError("weights.Q", fmt::format("needs 5 entries, got {}", Q.size()));
-  if (R.size() != 2)
-    throw InputError("weights.R", fmt::format("needs 2 entries, got {}", R.size()));
-  for (Eigen::Index i = 0; i < Q.size(); ++i)
-    internal::RequireNonNegative(fmt::format("weights.Q[{}]", i), Q(i));
-  for (Eigen::Index i = 0; i < R.size(); ++i)
-    internal::RequirePositive(fmt::format("weights.R[{}]", i), R(i));
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 bool TwrQSchedule::IsValid(std::string* why) const {
   for (const auto& [name, gain] :
-       {std::pair{"balance gain", balance_gain}, {"wheel gain", wheel_gain}}) {
+       {std::pair{"balance_gain", balance_gain}, {"wheel_gain", wheel_gain}}) {
     if (std::isfinite(gain) && gain >= kMinGain && gain <= kMaxGain) continue;
     if (why)
-      *why = fmt::format("the {} must be within [{:.4f}, {:g}] per rad^2, got {}", name, kMinGain,
+      *why = fmt::format("{}: must be within [{:.4f}, {:g}] per rad^2, got {}", name, kMinGain,
                          kMaxGain, gain);
     return false;
   }
@@ -81,7 +90,13 @@ ControllerKind ParseControllerKind(std::string_view name) {
 }
 
 const char* ToString(ControllerKind kind) {
-  return kind == ControllerKind::kLoc ? "loc" : "nfoc";
+  switch (kind) {
+    case ControllerKind::kLoc:
+      return "loc";
+    case ControllerKind::kNfoc:
+      return "nfoc";
+  }
+  return "unknown";
 }
 
 ControllerDesign DesignTwrController(ControllerKind kind, const TwrModel& model,

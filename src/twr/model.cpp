@@ -11,7 +11,7 @@ namespace nfoc {
 
 bool TwrSdc::IsValid(std::string* why) const {
   if (std::isfinite(alpha) && alpha >= 0.0 && alpha <= 1.0) return true;
-  if (why) *why = fmt::format("alpha must be within [0, 1], got {}", alpha);
+  if (why) *why = fmt::format("alpha: must be within [0, 1], got {}", alpha);
   return false;
 }
 
@@ -32,7 +32,9 @@ TwrSdc ParseTwrSdc(std::string_view text, std::string_view field) {
     if (ec != std::errc() || end != number.data() + number.size() || number.empty())
       throw InputError(std::string(field),
                        fmt::format("'{}' is not alpha:A with A a number in [0, 1]", text));
-    if (std::string why; !sdc.IsValid(&why)) throw InputError(std::string(field), why);
+    if (!sdc.IsValid(nullptr))
+      throw InputError(std::string(field),
+                       fmt::format("alpha must be within [0, 1], got {}", sdc.alpha));
     return sdc;
   }
   throw InputError(

@@ -10,10 +10,21 @@
 
 namespace nfoc {
 
+bool StabilityCriterion::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (FieldError e = internal::CheckPositive("criterion.final_pitch_deg", final_pitch_deg))
+      return e;
+    if (FieldError e =
+            internal::CheckPositive("criterion.final_pitch_rate_deg_s", final_pitch_rate_deg_s))
+      return e;
+    if (FieldError e = internal::CheckPositive("criterion.max_pitch_deg", max_pitch_deg)) return e;
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
 void StabilityCriterion::Validate() const {
-  internal::RequirePositive("criterion.final_pitch_deg", final_pitch_deg);
-  internal::RequirePositive("criterion.final_pitch_rate_deg_s", final_pitch_rate_deg_s);
-  internal::RequirePositive("criterion.max_pitch_deg", max_pitch_deg);
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 std::string StabilityCriterion::Describe() const {
@@ -23,11 +34,15 @@ std::string StabilityCriterion::Describe() const {
       max_pitch_deg, final_pitch_deg, final_pitch_rate_deg_s);
 }
 
+FieldError StabilityCriterion::CheckInitialPitch(double pitch_deg, const std::string& field) const {
+  if (std::abs(pitch_deg) <= max_pitch_deg) return {};
+  return {field, fmt::format("initial pitch must be finite and within the stability criterion's "
+                             "+-{:g} deg, got {:g}",
+                             max_pitch_deg, pitch_deg)};
+}
+
 void StabilityCriterion::RequireInitialPitch(double pitch_deg, const std::string& field) const {
-  if (!(std::abs(pitch_deg) <= max_pitch_deg))
-    throw InputError(field, fmt::format("initial pitch must be finite and within the stability "
-                                        "criterion's +-{:g} deg, got {:g}",
-                                        max_pitch_deg, pitch_deg));
+  internal::ThrowIfInvalid(CheckInitialPitch(pitch_deg, field));
 }
 
 namespace {
@@ -66,11 +81,20 @@ std::optional<double> SettlingTime(const Time& t, const SimulationSummary& s, st
 
 }  // namespace
 
+bool TwrRunOptions::IsValid(std::string* why) const {
+  FieldError e = internal::FirstError(criterion);
+  if (!e) e = criterion.CheckInitialPitch(pitch_deg);
+  if (!e) e = internal::CheckFinite("pitch_rate", pitch_rate_deg_s);
+  if (!e) e = internal::CheckFinite("reference", reference_deg);
+  return internal::ReportValid(e, why);
+}
+
+void TwrRunOptions::Validate() const {
+  internal::ThrowIfInvalid(internal::FirstError(*this));
+}
+
 TwrRunResult RunTwr(const SdcPlant& plant, Controller& controller, const TwrRunOptions& options) {
-  options.criterion.Validate();
-  options.criterion.RequireInitialPitch(options.pitch_deg);
-  internal::RequireFinite("pitch_rate", options.pitch_rate_deg_s);
-  internal::RequireFinite("reference", options.reference_deg);
+  options.Validate();
   if (plant.state_dim() < 4) throw InputError("plant", "needs at least the four TWR states");
 
   TwrRunResult result;

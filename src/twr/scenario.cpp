@@ -48,48 +48,60 @@ const char* ToString(NfocDesign design) {
   return design == NfocDesign::kContinuous ? "continuous" : "discrete";
 }
 
+bool TwrScenario::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    // A robot spec is checked by resolving it (RobotSpec::Resolve derives and checks the
+    // parameters), which throws.
+    if (FieldError e = internal::Caught([&] { design.Resolve(); })) return e;
+    if (plant)
+      if (FieldError e = internal::Caught([&] { plant->Resolve(); })) return e;
+    if (FieldError e = internal::FirstError(weights)) return e;
+    if (std::string w; !sdc.IsValid(&w)) return {"sdc", w};
+    if (std::string w; !q_schedule.IsValid(&w)) return {"q-schedule", w};
+    if (controller != ControllerKind::kNfoc && !sdc.IsPaper())
+      return {"sdc",
+              "applies to the NFOC controller only (LOC is designed at the origin, where every "
+              "SDC is the Jacobian)"};
+    if (controller != ControllerKind::kNfoc && !q_schedule.IsConstant())
+      return {"q-schedule", "applies to the NFOC controller only"};
+    if (saturation_V)
+      if (FieldError e = internal::CheckPositive("saturation", *saturation_V)) return e;
+    if (FieldError e = internal::CheckPositive("Ra", Ra)) return e;
+    if (std::string w; !care.IsValid(&w)) return {"CareOptions", w};
+    if (std::string w; !precision.IsValid(&w)) return {"precision", w};
+    if (!(control_period >= 0.0) || std::isinf(control_period))
+      return {"control_period",
+              fmt::format("must be finite and >= 0 (0: none), got {}", control_period)};
+    if (loc_design == LocDesign::kDiscrete) {
+      if (controller != ControllerKind::kLoc)
+        return {"loc_design", "discrete applies to the LOC controller only"};
+      if (control_period == 0.0) return {"loc_design", "discrete needs a control period"};
+    }
+    if (nfoc_design == NfocDesign::kDiscrete) {
+      if (controller != ControllerKind::kNfoc)
+        return {"nfoc_design", "discrete applies to the NFOC controller only"};
+      if (control_period == 0.0) return {"nfoc_design", "discrete needs a control period"};
+    }
+    if (sensing) {
+      if (FieldError e = internal::FirstError(*sensing)) return e;
+      // The augmented design's phi(x6) reaches the motors unmodelled by the drive: it must stay
+      // within what the battery gives (SensedController's header).
+      const bool augmented = saturation_V && (controller == ControllerKind::kNfoc ||
+                                              saturation_model == SaturationModel::kAugmented);
+      const double battery = sensing->params.drive.battery_V;
+      if (augmented && sensing->sensors == SensorSet::kEv3 && *saturation_V > battery * (1 + 1e-12))
+        return {"saturation",
+                fmt::format("the augmented design's limit {:g} V exceeds the battery's {:g} V, "
+                            "which the drive model does not clip on this path",
+                            *saturation_V, battery)};
+    }
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
 void TwrScenario::Validate() const {
-  design.Resolve();
-  if (plant) plant->Resolve();
-  weights.Validate();
-  if (std::string why; !sdc.IsValid(&why)) throw InputError("sdc", why);
-  if (std::string why; !q_schedule.IsValid(&why)) throw InputError("q-schedule", why);
-  if (controller != ControllerKind::kNfoc && !sdc.IsPaper())
-    throw InputError("sdc",
-                     "applies to the NFOC controller only (LOC is designed at the origin, "
-                     "where every SDC is the Jacobian)");
-  if (controller != ControllerKind::kNfoc && !q_schedule.IsConstant())
-    throw InputError("q-schedule", "applies to the NFOC controller only");
-  if (saturation_V) internal::RequirePositive("saturation", *saturation_V);
-  internal::RequirePositive("Ra", Ra);
-  if (std::string why; !care.IsValid(&why)) throw InputError("CareOptions", why);
-  if (std::string why; !precision.IsValid(&why)) throw InputError("precision", why);
-  if (!(control_period >= 0.0) || std::isinf(control_period))
-    throw InputError("control_period",
-                     fmt::format("must be finite and >= 0 (0: none), got {}", control_period));
-  if (loc_design == LocDesign::kDiscrete) {
-    if (controller != ControllerKind::kLoc)
-      throw InputError("loc_design", "discrete applies to the LOC controller only");
-    if (control_period == 0.0) throw InputError("loc_design", "discrete needs a control period");
-  }
-  if (nfoc_design == NfocDesign::kDiscrete) {
-    if (controller != ControllerKind::kNfoc)
-      throw InputError("nfoc_design", "discrete applies to the NFOC controller only");
-    if (control_period == 0.0) throw InputError("nfoc_design", "discrete needs a control period");
-  }
-  if (sensing) {
-    sensing->Validate();
-    // The augmented design's phi(x6) reaches the motors unmodelled by the drive: it must stay
-    // within what the battery gives (SensedController's header).
-    const bool augmented = saturation_V && (controller == ControllerKind::kNfoc ||
-                                            saturation_model == SaturationModel::kAugmented);
-    const double battery = sensing->params.drive.battery_V;
-    if (augmented && sensing->sensors == SensorSet::kEv3 && *saturation_V > battery * (1 + 1e-12))
-      throw InputError("saturation",
-                       fmt::format("the augmented design's limit {:g} V exceeds the battery's "
-                                   "{:g} V, which the drive model does not clip on this path",
-                                   *saturation_V, battery));
-  }
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 std::string TwrScenario::Describe() const {

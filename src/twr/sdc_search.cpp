@@ -29,9 +29,13 @@ bool SdcSearchOptions::IsValid(std::string* why) const {
     if (l && !(*l > 0.0 && std::isfinite(*l)))
       return fail("limits_V", fmt::format("must be positive voltages, got {}", *l));
   for (double a : alphas)
-    if (std::string w; !TwrSdc{a}.IsValid(&w)) return fail("alphas", w);
+    if (!TwrSdc{a}.IsValid(nullptr))
+      return fail("alphas", fmt::format("each must be within [0, 1], got {}", a));
   for (const TwrQSchedule& q : q_schedules)
-    if (std::string w; !q.IsValid(&w)) return fail("q_schedules", w);
+    if (std::string w; !q.IsValid(&w)) {
+      const FieldError e = internal::SplitWhy(w);
+      return fail("q_schedules", e.field + " " + e.what);
+    }
   for (const auto& [name, v] : {std::pair{"range_resolution_deg", range_resolution_deg},
                                 {"range_scan_step_deg", range_scan_step_deg},
                                 {"range_hi_deg", range_hi_deg},
@@ -48,10 +52,7 @@ bool SdcSearchOptions::IsValid(std::string* why) const {
 }
 
 void SdcSearchOptions::Validate() const {
-  if (std::string why; !IsValid(&why)) {
-    const std::size_t colon = why.find(": ");
-    throw InputError(why.substr(0, colon), why.substr(colon + 2));
-  }
+  internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
 std::string SdcCandidate::Describe() const {

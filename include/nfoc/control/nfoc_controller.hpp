@@ -34,6 +34,12 @@ struct WarmStartOptions {
   /// the far starts of the 48 V run Newton needs 7 or 8, and a fallback then costs the wasted
   /// steps plus the reference solve (6 fell back 23 times per 10 000 updates there, 8 once).
   int max_iterations = 8;
+
+  /// residual_tolerance in (0, 1), max_iterations in [1, 20]: false and a message naming the
+  /// field otherwise.
+  bool IsValid(std::string* why) const;
+  /// @throws InputError("WarmStartOptions", why) when !IsValid(&why).
+  void Validate() const;
 };
 
 /// Where double precision cannot certify a solution (the saturated robot's windup), NFOC solves
@@ -51,6 +57,8 @@ struct PrecisionOptions {
   int max_bits = 4096;   ///< kAuto: the cap; beyond it the update fails as kPrecisionExhausted
   /// Bits within [MultiprecisionCareOptions::kMinBits, kMaxBits], start_bits <= max_bits.
   bool IsValid(std::string* why) const;
+  /// @throws InputError("precision", why) when !IsValid(&why).
+  void Validate() const;
   /// "auto", "double" or the fixed number of bits.
   std::string ToString() const;
 };
@@ -65,6 +73,22 @@ struct PrecisionCounts {
   long multiprecision_updates() const;
   /// Adds another run's counts (a sweep's total): counts summed, the highest precision kept.
   void Add(const PrecisionCounts& other);
+};
+
+/// What an NfocController's updates did (NfocController::stats()), for sweeps, benchmarks and
+/// tuning. The warm counters run from construction; the precision counts from the last Reset().
+struct NfocStats {
+  /// Updates solved by the warm path, and updates where it was tried but the reference solve
+  /// had to be used. Updates without a previous usable P count in neither.
+  long warm_solves = 0;
+  long warm_fallbacks = 0;
+  /// Over the fixed-size (n <= 8) warm solves: correction steps taken, and how many of them
+  /// refactorised the Lyapunov operator (the expensive kind).
+  long warm_steps = 0;
+  long warm_factorisations = 0;
+  /// Updates by the precision that certified them, since the last Reset() (Simulate resets at
+  /// the start of every run, so these are a run's own).
+  PrecisionCounts precision;
 };
 
 namespace internal {
@@ -95,21 +119,16 @@ class NfocController final : public Controller {
   /// near the imaginary axis, a singular basis, an inaccurate result). @throws InputError.
   void set_precision(const PrecisionOptions& options);
   const PrecisionOptions& precision() const { return precision_; }
-  /// Since the last Reset() (Simulate resets at the start of every run).
+  /// stats().precision.
   PrecisionCounts precision_counts() const;
 
   /// Warm start in front of the reference solve (on by default, see WarmStartOptions).
   /// @throws InputError for a tolerance outside (0, 1) or max_iterations outside [1, 20].
   void set_warm_start(const WarmStartOptions& options);
   const WarmStartOptions& warm_start() const { return warm_; }
-  /// Updates solved by the warm path, and updates where it was tried but the reference solve
-  /// had to be used, since construction. Updates without a previous usable P count in neither.
-  long warm_solves() const { return warm_solves_; }
-  long warm_fallbacks() const { return warm_fallbacks_; }
-  /// Over the fixed-size warm solves since construction: correction steps taken, and how many of
-  /// them refactorised the Lyapunov operator (the expensive kind). For benchmarks and tuning.
-  long warm_steps() const { return warm_steps_; }
-  long warm_factorisations() const { return warm_factorisations_; }
+
+  /// The counters of the updates so far (see NfocStats for what each counts and since when).
+  NfocStats stats() const;
 
   /// The Riccati solution P of the last update (valid when last_summary() is usable).
   const Eigen::MatrixXd& riccati_solution() const { return ws_.P; }

@@ -17,6 +17,7 @@
 #include <csignal>
 #include <cstdio>
 #include <string>
+#include <string_view>
 
 #include "nfoc/control/controller.hpp"
 #include "nfoc/ev3/sysfs.hpp"
@@ -46,6 +47,9 @@ struct RuntimeOptions {
   /// Set (by a signal handler) to ask for a stop; checked every sample. Optional.
   const volatile std::sig_atomic_t* stop_flag = nullptr;
 
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError naming the field ("period", "fall_pitch", ...).
   void Validate() const;
 };
@@ -63,6 +67,8 @@ enum class RunEnd {
   kActuatorError,     ///< a motor write failed
 };
 const char* ToString(RunEnd end);
+/// Inverts ToString. @throws InputError(field) for any other name, listing the accepted ones.
+RunEnd ParseRunEnd(std::string_view name, std::string_view field = "end");
 /// 0 for kCompleted and kStopRequested (the owner's normal ways out), else 1.
 int ExitCode(RunEnd end);
 

@@ -16,6 +16,9 @@ namespace nfoc {
 struct TwrWeights {
   Eigen::VectorXd Q = (Eigen::VectorXd(5) << 20, 1, 1, 1, 5).finished();
   Eigen::VectorXd R = (Eigen::VectorXd(2) << 10, 10).finished();
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError("weights.Q" / "weights.R", ...) on wrong length, negative Q, R <= 0.
   void Validate() const;
 };

@@ -44,6 +44,9 @@ struct ParameterSpread {
   static ParameterSpread Uniform(double percent);
   /// The entry for @p name (M, H, R, m, Kt, Kb, Rm); null for any other name.
   double* Find(std::string_view name);
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError("spread", ...) naming the parameter: each in [0, 100).
   void Validate() const;
   bool is_zero() const;
@@ -75,6 +78,13 @@ struct PitchSearchOptions {
   double hi_deg = 90.0;
   double scan_step_deg = 15.0;
   double resolution_deg = 0.5;
+
+  /// When enabled: hi > lo, a positive resolution and scan step, the step at least the
+  /// resolution, at most 1e6 grid points. False, and "field: what" in *why (when given),
+  /// otherwise; Validate() throws that as InputError(field, what). That both ends are starts the
+  /// stability criterion can judge is MonteCarloOptions' to check.
+  bool IsValid(std::string* why) const;
+  void Validate() const;
 };
 
 struct MonteCarloOptions {
@@ -93,6 +103,9 @@ struct MonteCarloOptions {
   PitchSearchOptions search;
   ParallelOptions parallel;
 
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError naming the field.
   void Validate() const;
 };

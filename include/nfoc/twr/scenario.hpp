@@ -75,6 +75,9 @@ struct TwrScenario {
   /// thread it runs in, and `simulate --pitch p` repeats the range probe at p.
   std::uint64_t sensor_seed = 1;
 
+  /// False, and "field: what was expected" in *why (when given), for the first field out of
+  /// range; Validate() throws that as InputError(field, what).
+  bool IsValid(std::string* why) const;
   /// @throws InputError naming the field.
   void Validate() const;
   /// One line: "nfoc, 48 V (augmented, Q_c printed), SDC alpha:0.5, design ev3 / plant uncertain".
