@@ -1,11 +1,13 @@
 // An inverted pendulum on a cart, pushed by a force limited to +-30 N: a plant of our own as an
 // nfoc::SdcPlant, the limit embedded by nfoc's saturation augmentation, balanced by NFOC from a
 // large angle, then a small basin of attraction over initial angles and rates.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
 
 #include <nfoc/control/nfoc_controller.hpp>
+#include <nfoc/experiments/grid_map.hpp>
 #include <nfoc/model/saturation.hpp>
 #include <nfoc/sim/simulate.hpp>
 
@@ -38,10 +40,18 @@ int main() {
   const bool large = stabilised(60.0, 0.0, &peak);
   std::printf("from 60 deg: %s, peak |F| = %.2f N (limit %.0f N)\n",
               large ? "stabilised" : "NOT stabilised", peak, force_limit);
-  int stable = 0, cells = 0;
-  for (double theta0 = -75.0; theta0 <= 75.0; theta0 += 25.0)
-    for (double rate0 = -200.0; rate0 <= 200.0; rate0 += 100.0, ++cells)
-      stable += stabilised(theta0, rate0, nullptr);
-  std::printf("basin: %d of %d initial (angle, rate) stabilised\n", stable, cells);
+  // The basin through nfoc's grid sweep, on one thread: there is one controller (give each
+  // worker its own to use every core).
+  nfoc::ParallelOptions one_thread;
+  one_thread.threads = 1;
+  const nfoc::GridMap<char> basin = nfoc::MapGrid<char>(
+      nfoc::GridAxis::Linear(-75.0, 75.0, 7), nfoc::GridAxis::Linear(-200.0, 200.0, 5),
+      [&](double theta0, double rate0, unsigned) -> char {
+        return stabilised(theta0, rate0, nullptr);
+      },
+      one_thread);
+  const auto stable = std::count(basin.cells.begin(), basin.cells.end(), 1);
+  std::printf("basin: %d of %d initial (angle, rate) stabilised\n", static_cast<int>(stable),
+              static_cast<int>(basin.cells.size()));
   return large ? 0 : 1;
 }

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <memory>
 #include <system_error>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -102,35 +103,24 @@ BasinCell RunBasinCell(TwrExperiment& experiment, const BasinOptions& options, d
 
 BasinMap MapBasin(const BasinOptions& options, const std::vector<std::size_t>& only) {
   options.Validate();
-  BasinMap map;
-  map.options = options;
-  map.pitch_values = options.pitch_deg.Values();
-  map.rate_values = options.pitch_rate_deg_s.Values();
-  const std::size_t total = options.pitch_deg.count * options.pitch_rate_deg_s.count;
-  map.cells.assign(total, BasinCell{});
-  std::vector<std::size_t> all;
-  if (only.empty()) {
-    all.resize(total);
-    for (std::size_t i = 0; i < total; ++i) all[i] = i;
-  }
-  const std::vector<std::size_t>& todo = only.empty() ? all : only;
-  for (std::size_t i : todo)
-    if (i >= total) throw InputError("cells", fmt::format("cell {} is outside the grid", i));
-
   // One experiment per worker; Simulate resets the controller at the start of every run.
   std::vector<std::unique_ptr<TwrExperiment>> pool(WorkerCount(options.parallel));
   CareSummary why;
   pool[0] = TwrExperiment::Build(options.scenario, &why);
   if (!pool[0]) throw InputError("design", "no stabilising controller: " + why.BriefReport());
-  ParallelFor(
-      todo.size(),
-      [&](std::size_t k, unsigned worker) {
+  GridMap<BasinCell> grid = MapGrid<BasinCell>(
+      options.pitch_deg, options.pitch_rate_deg_s,
+      [&](double pitch_deg, double pitch_rate_deg_s, unsigned worker) {
         auto& e = pool[worker];
         if (!e) e = TwrExperiment::Build(options.scenario, nullptr);
-        const std::size_t i = todo[k];
-        map.cells[i] = RunBasinCell(*e, options, map.PitchDeg(i), map.PitchRateDegS(i));
+        return RunBasinCell(*e, options, pitch_deg, pitch_rate_deg_s);
       },
-      options.parallel);
+      options.parallel, only);
+  BasinMap map;
+  map.options = options;
+  map.pitch_values = std::move(grid.first_values);
+  map.rate_values = std::move(grid.second_values);
+  map.cells = std::move(grid.cells);
   return map;
 }
 

@@ -90,23 +90,6 @@ std::uint64_t NoiseSeed(std::uint64_t seed, std::uint64_t run) {
   return StreamSeed(seed, run, kNoiseStream);
 }
 
-Interval WilsonInterval(std::size_t successes, std::size_t n, double z) {
-  if (n == 0) throw InputError("runs", "the Wilson interval needs at least one run");
-  if (successes > n) throw InputError("successes", "exceed the number of runs");
-  internal::RequirePositive("z", z);
-  const double nn = static_cast<double>(n);
-  const double p = static_cast<double>(successes) / nn;
-  const double z2 = z * z;
-  const double denom = 1.0 + z2 / nn;
-  const double centre = (p + z2 / (2.0 * nn)) / denom;
-  const double half = z / denom * std::sqrt(p * (1.0 - p) / nn + z2 / (4.0 * nn * nn));
-  Interval ci{std::max(0.0, centre - half), std::min(1.0, centre + half)};
-  // Exact ends where the formula only rounds to them.
-  if (successes == 0) ci.lo = 0.0;
-  if (successes == n) ci.hi = 1.0;
-  return ci;
-}
-
 int DelayInSteps(double delay_s, double dt) {
   internal::RequireNonNegative("delay", delay_s);
   internal::RequirePositive("dt", dt);
@@ -243,19 +226,14 @@ class Population {
   PitchLevel Level(double pitch_deg) const {
     PitchLevel level;
     level.pitch_deg = pitch_deg;
-    const std::size_t allowed = o_.runs - needed();
-    std::vector<char> ok(kBatch);
     ParallelOptions p = o_.parallel;
     p.progress_label.clear();
-    for (std::size_t start = 0; start < o_.runs; start += kBatch) {
-      const std::size_t count = std::min(kBatch, o_.runs - start);
-      ParallelFor(
-          count, [&](std::size_t k, unsigned) { ok[k] = Run(start + k, pitch_deg).stable; }, p);
-      for (std::size_t k = 0; k < count; ++k) level.successes += ok[k] ? 1 : 0;
-      level.evaluated += count;
-      if (level.evaluated - level.successes > allowed) return level;
-    }
-    level.passed = level.successes >= needed();
+    const SuccessCount c = CountSuccesses(
+        o_.runs, [&](std::size_t i, unsigned) { return Run(i, pitch_deg).stable; }, p,
+        o_.runs - needed(), kBatch);
+    level.successes = c.successes;
+    level.evaluated = c.evaluated;
+    level.passed = !c.stopped_early && level.successes >= needed();
     return level;
   }
 

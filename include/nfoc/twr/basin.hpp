@@ -8,6 +8,7 @@
 #include <string_view>
 #include <vector>
 
+#include "nfoc/experiments/grid_map.hpp"
 #include "nfoc/experiments/parallel.hpp"
 #include "nfoc/sim/simulate.hpp"
 #include "nfoc/twr/controllability_map.hpp"  // GridAxis, ParseGridAxis
@@ -60,9 +61,9 @@ struct BasinMap {
 /// spreads the expensive stable middle of the map evenly over the shares).
 std::vector<std::size_t> BasinShare(std::size_t cells, int share, int shares);
 
-/// Runs the cells listed (all when @p only is empty) on every core; the rest stay default. Each
-/// run starts from a freshly reset controller, so a cell's result does not depend on the thread,
-/// the share, or the order.
+/// Runs the cells listed (all when @p only is empty) on every core, through the core's MapGrid;
+/// the rest stay default. Each run starts from a freshly reset controller, so a cell's result does
+/// not depend on the thread, the share, or the order.
 /// @throws InputError for invalid options or a design with no stabilising controller.
 BasinMap MapBasin(const BasinOptions& options, const std::vector<std::size_t>& only = {});
 

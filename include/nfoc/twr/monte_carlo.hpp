@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "nfoc/experiments/parallel.hpp"
+#include "nfoc/experiments/success_rate.hpp"  // Interval, WilsonInterval, CountSuccesses
 #include "nfoc/twr/measured_controller.hpp"
 #include "nfoc/twr/parameters.hpp"
 #include "nfoc/twr/run.hpp"
@@ -60,13 +61,6 @@ RobotSpec SamplePlant(const RobotSpec& centre, const ParameterSpread& spread, st
 
 /// The noise stream of run @p run (the plant stream is StreamSeed(seed, run, 0)).
 std::uint64_t NoiseSeed(std::uint64_t seed, std::uint64_t run);
-
-struct Interval {
-  double lo = 0.0, hi = 0.0;
-};
-/// Wilson score interval for @p successes out of @p n at z (1.959964: 95 %).
-/// @throws InputError for n == 0 or successes > n.
-Interval WilsonInterval(std::size_t successes, std::size_t n, double z = 1.959963984540054);
 
 /// A delay in seconds as a whole number of control steps.
 /// @throws InputError("delay", ...) when negative or not a multiple of dt (to 1e-6 dt).
