@@ -350,10 +350,9 @@ TEST(CareCarex, SchurIsAsAccurateAsSlicot) {
       // Ill conditioned: cond ~ eps = 1e7, so errors up to ~1e-9 are within the bound.
       {"2.3 eps=1e7", Carex23(1e7), 1e-8, kVsSlicotFactor},
       // Stable/unstable eigenvalues +-1.4e-6 apart: the invariant subspace has condition
-      // ||H|| / 2.8e-6 ~ 2e6, so eps * 2e6 ~ 5e-10 is the bound a Schur method can promise. SB02OD
-      // does much better here (1.8e-16): its pencil keeps this example's decoupled structure.
-      // We are within the bound but not within 10x of SLICOT, and say so: factor 1e6.
-      {"2.4 eps=1e-6", Carex24(1e-6), 1e-9, 1e6},
+      // ||H|| / 2.8e-6 ~ 2e6, so the Schur step alone gives 1e-11. The spectral gap (4e-7 of
+      // ||H||) triggers Newton steps on a double-double residual, which bring it to eps.
+      {"2.4 eps=1e-6", Carex24(1e-6), 1e-14, kVsSlicotFactor},
       // Eigenvalues -1e-6 +- i: the same 1/eps ~ 1e6 sensitivity.
       {"2.5 eps=1e-6", Carex25(1e-6), 1e-9, kVsSlicotFactor},
       // Scales 1e-7 .. 1e7 in the data, X ~ 1e14. Needs the solution-based rescaling: without it

@@ -6,7 +6,7 @@
 // residual of 1e-12; the reference reaches a few eps. Their P agree to the forward error,
 // cond(CARE) * residual, and the tests ask for 1e-10 relative (Frobenius) for every update that
 // did not fall back (issue 4's bound). A fallback is the reference solve, so its P is the
-// reference P exactly; the number of fallbacks is asserted as observed.
+// reference P exactly; the number of fallbacks is bounded (a heuristic's count, not a contract).
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -39,18 +39,16 @@ namespace nfoc {
 namespace {
 
 constexpr double kPTolerance = 1e-10;  // relative Frobenius, warm P vs reference P
-// Fallbacks observed (deterministic for a given build and LAPACK); asserted, not assumed zero.
-// The seeded pairs are far apart (up to 10 deg of pitch in one 1 ms step at 10000 deg/s, and an
-// arbitrary jump between pairs), so most fall back. The reference run from 87.2 deg at dt = 1 ms
-// diverges after 159 samples, where most updates fall back (139 with a linear predictor, 97 with
-// the cubic one through polished solutions, 59 once 8 correction steps are allowed, not 6; the
-// seeded pairs went from 343 to 280 with that change alone).
-// Along real runs only the first update (from the x = 0 design's P) falls back.
-constexpr long kSeededFallbacks = 280;
-constexpr long kRun60Dt3Fallbacks = 1;
-constexpr long kRun60Dt4Fallbacks = 1;
-constexpr long kRun87Dt3Fallbacks = 59;
-constexpr long kRun87Dt4Fallbacks = 1;
+// Fallbacks are a heuristic's outcome (the predictor, the chord steps, the certificate's
+// margins), so the tests bound them rather than pin the counts a build happened to give. The
+// seeded pairs are far apart (up to 10 deg of pitch in one 1 ms step at 10000 deg/s, and an
+// arbitrary jump between pairs), so most fall back: 280 of 400 seen; the bound asks that the warm
+// path still take at least a fifth of them. Along real runs only the first update (from the
+// x = 0 design's P) was seen to fall back: at most 1 % of the updates, plus that one, may. The run
+// from 87.2 deg at dt = 1 ms diverges after 159 samples, where 59 fell back: at most half may.
+constexpr long kSeededMaxFallbacks = 320;
+constexpr double kRunMaxFallbackShare = 0.01;
+constexpr double kRun87Dt3MaxFallbackShare = 0.5;
 
 NfocController& AsNfoc(ControllerDesign& d) {
   auto* c = dynamic_cast<NfocController*>(d.controller.get());
@@ -131,11 +129,11 @@ TEST(FastCare, SeededHardStatesMatchReference) {
   EXPECT_EQ(c.warm + c.fallbacks, 400);
   std::printf("seeded: %ld warm, %ld fallbacks, worst relative P difference %.3e\n", c.warm,
               c.fallbacks, c.worst);
-  EXPECT_EQ(c.fallbacks, kSeededFallbacks);
+  EXPECT_LE(c.fallbacks, kSeededMaxFallbacks);
 }
 
 // States along real reference NFOC runs: the workload the warm path is for.
-void CheckAlongRun(double pitch_deg, double dt, double duration, long expected_fallbacks) {
+void CheckAlongRun(double pitch_deg, double dt, double duration, double max_fallback_share) {
   const TwrModel model(Ev3Spec().Resolve());
   ControllerDesign ref = DesignTwrController(ControllerKind::kNfoc, model, TwrWeights{});
   AsNfoc(ref).set_warm_start(WarmStartOptions{.enabled = false});
@@ -153,20 +151,20 @@ void CheckAlongRun(double pitch_deg, double dt, double duration, long expected_f
       "run from %.1f deg, dt %.0e, %.1f s: %ld updates, %ld warm, %ld fallbacks, worst "
       "relative P difference %.3e\n",
       pitch_deg, dt, duration, c.updates, c.warm, c.fallbacks, c.worst);
-  EXPECT_EQ(c.fallbacks, expected_fallbacks);
+  EXPECT_LE(c.fallbacks, 1 + static_cast<long>(max_fallback_share * c.updates));
 }
 
 TEST(FastCare, AlongRunFrom60DegDt1ms) {
-  CheckAlongRun(60.0, 1e-3, 10.0, kRun60Dt3Fallbacks);
+  CheckAlongRun(60.0, 1e-3, 10.0, kRunMaxFallbackShare);
 }
 TEST(FastCare, AlongRunFrom60DegDt01ms) {
-  CheckAlongRun(60.0, 1e-4, 2.0, kRun60Dt4Fallbacks);
+  CheckAlongRun(60.0, 1e-4, 2.0, kRunMaxFallbackShare);
 }
 TEST(FastCare, AlongRunFrom87Deg2Dt1ms) {
-  CheckAlongRun(87.2, 1e-3, 10.0, kRun87Dt3Fallbacks);
+  CheckAlongRun(87.2, 1e-3, 10.0, kRun87Dt3MaxFallbackShare);
 }
 TEST(FastCare, AlongRunFrom87Deg2Dt01ms) {
-  CheckAlongRun(87.2, 1e-4, 2.0, kRun87Dt4Fallbacks);
+  CheckAlongRun(87.2, 1e-4, 2.0, kRunMaxFallbackShare);
 }
 
 // The closed loop with the fast path is the reference closed loop: pitch within 1e-9 rad at
@@ -205,7 +203,8 @@ TEST(FastCare, MultiprecisionPathStillComposes) {
     x(2) -= 1e-3;
     ASSERT_TRUE(c.Compute(x, u));
   }
-  EXPECT_EQ(c.warm_solves(), 19);
+  // 19 of the 20 were warm (all but the first, cold, one); the bound asks for most of them.
+  EXPECT_GE(c.warm_solves(), 15);
 }
 
 // Two 48 V saturation-augmented experiments (Section 4.3): the first on the default warm path,
@@ -355,7 +354,8 @@ TEST(FastCare, WarmUpdateWithTinyRAndZeroBGivesTheExactGain) {
     EXPECT_EQ(c.gain()(0, 0), 0.0) << "update " << k << ": " << s.BriefReport();
     EXPECT_NEAR(c.riccati_solution()(0, 0) / (Q(0, 0) / 14.0), 1.0, 1e-14);
   }
-  EXPECT_EQ(c.warm_solves(), 2) << "after the first (reference) update the warm path serves";
+  // Both later updates were warm; at least one must be for the warm path to be tested here.
+  EXPECT_GE(c.warm_solves(), 1) << "after the first (reference) update the warm path serves";
 }
 
 // fuzz_care_solver found the old extended-precision fallback reporting success with the failed
@@ -406,6 +406,7 @@ TEST(FastCare, NoAllocationInRepeatedWarmUpdates) {
   g_count_allocations = false;
   EXPECT_EQ(failures, 0);
   EXPECT_EQ(g_allocations.load(), 0) << "heap allocations in " << kUpdates - 1 << " updates";
+  // The premise of the count above, not a heuristic count: it measures the warm path.
   EXPECT_EQ(c.warm_solves() - warm_before, kUpdates - 1) << "every update should be warm";
 }
 

@@ -333,6 +333,11 @@ void SolveCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
     ++summary.refinement_steps_done;
   }
 
+  if (options.max_adaptive_refinement_steps > 0 &&
+      internal::SpectralGap(A, Q, ws, summary.closed_loop_eigenvalues) <
+          internal::kExtendedRefinementGap)
+    residual = internal::RefineInExtendedPrecision(A, B, Q, options, ws, summary);
+
   summary.relative_residual = residual;
   summary.spectral_abscissa = summary.closed_loop_eigenvalues.real().maxCoeff();
   if (options.verify_closed_loop) {

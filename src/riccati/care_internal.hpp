@@ -57,4 +57,26 @@ double CareResidualInto(const ConstMat& A, const ConstMat& B, const ConstMat& Q,
 // Returns false (P untouched) when the Lyapunov solve fails, e.g. A - BK is not Hurwitz.
 bool NewtonKleinmanStep(const ConstMat& A, const ConstMat& B, CareWorkspace& ws);
 
+// The Hamiltonian's stable and unstable eigenvalues are +-lambda_i(A - BK): min |Re lambda_i|
+// over ||H||_F, H = [A, -G; -Q, -A'] of the caller's data. A backward-stable Schur or QZ step
+// resolves the stable subspace only to eps over this gap (CAREX 2.4: 4e-7, a 1e-11 error), and a
+// Newton step on a residual rounded in double cannot do better, since rounding in the residual is
+// already eps ||H|| ||P||.
+double SpectralGap(const ConstMat& A, const ConstMat& Q, const CareWorkspace& ws,
+                   const Eigen::VectorXcd& closed_loop_eigenvalues);
+// Below this gap the eps / gap error can exceed 2e-11 relative, and SolveCare refines. Not
+// higher: the robot's models (gap 5e-5 upright, 4e-4 at 85 deg) come out of the Schur step at
+// 1e-12 error, and the refinement would double the cost of their solve for that last digit.
+inline constexpr double kExtendedRefinementGap = 1e-5;
+
+// Newton-Kleinman steps whose residual A'P + PA - PGP + Q (G = ws.G) is summed in double-double
+// and rounded once: mixed-precision iterative refinement, which converges to
+// the double-rounded solution while eps / gap < 1 (Higham, Accuracy and Stability, ch. 12). A step
+// is kept only if it lowers the extended residual; stops once a correction is below 4 eps ||P||.
+// Allocates its double-double scratch (only ill-separated problems get here). Returns the relative
+// residual in double (CareResidualInto) of the P it leaves, and refreshes ws.K.
+double RefineInExtendedPrecision(const ConstMat& A, const ConstMat& B, const ConstMat& Q,
+                                 const CareOptions& options, CareWorkspace& ws,
+                                 CareSummary& summary);
+
 }  // namespace nfoc::internal

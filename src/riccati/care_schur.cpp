@@ -3,6 +3,7 @@
 // gives P = U21 U11^-1. LAPACK's dgees orders the stable eigenvalues first.
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -193,6 +194,108 @@ bool NewtonKleinmanStep(const ConstMat& A, const ConstMat& B, CareWorkspace& ws)
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) ws.P(i, j) -= 0.5 * (ws.nn3(i, j) + ws.nn3(j, i)) / scale;
   return true;
+}
+
+}  // namespace nfoc::internal
+
+namespace nfoc::internal {
+
+double SpectralGap(const ConstMat& A, const ConstMat& Q, const CareWorkspace& ws,
+                   const Eigen::VectorXcd& closed_loop_eigenvalues) {
+  const double h_norm = std::sqrt(2.0 * A.squaredNorm() + ws.G.squaredNorm() + Q.squaredNorm());
+  const double gap = closed_loop_eigenvalues.real().cwiseAbs().minCoeff();
+  return h_norm > 0.0 ? gap / h_norm : std::numeric_limits<double>::infinity();
+}
+
+namespace {
+
+// Double-double accumulation (Dekker; Hida, Li and Bailey's "sloppy" sum): a product of doubles
+// is exact as hi + lo through fma, and sums keep about 2 x 53 bits. Portable, unlike __float128
+// (the EV3's ARM build has none), and long double's 64 bits are too few: the refined P's error is
+// the residual's rounding over the gap, so the residual needs about eps * gap.
+struct Dd {
+  double hi = 0.0, lo = 0.0;
+};
+inline Dd QuickTwoSum(double a, double b) {
+  const double s = a + b;
+  return {s, b - (s - a)};
+}
+inline Dd TwoSum(double a, double b) {
+  const double s = a + b, bb = s - a;
+  return {s, (a - (s - bb)) + (b - bb)};
+}
+// acc += x * b, x double-double.
+inline void AddProduct(Dd& acc, const Dd& x, double b) {
+  const double p = x.hi * b;
+  const double e = std::fma(x.hi, b, -p) + x.lo * b;
+  Dd s = TwoSum(acc.hi, p);
+  s.lo += acc.lo + e;
+  acc = QuickTwoSum(s.hi, s.lo);
+}
+inline void AddProduct(Dd& acc, double a, double b) {
+  AddProduct(acc, Dd{a, 0.0}, b);
+}
+
+// Res(P) = A'P + PA - PGP + Q summed in double-double from the double data, rounded into ws.nn3;
+// returns ||Res||_F over the denominator of CareRelativeResidual. @p PG is n x n scratch.
+double ExtendedResidualInto(const ConstMat& A, const ConstMat& Q, CareWorkspace& ws,
+                            std::vector<Dd>& PG) {
+  const Eigen::Index n = A.rows();
+  const Eigen::MatrixXd& P = ws.P;
+  const Eigen::MatrixXd& G = ws.G;
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = 0; i < n; ++i) {
+      Dd acc;
+      for (Eigen::Index k = 0; k < n; ++k) AddProduct(acc, P(i, k), G(k, j));
+      PG[static_cast<size_t>(j * n + i)] = acc;
+    }
+  double atp2 = 0.0, pgp2 = 0.0, res2 = 0.0;
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = 0; i < n; ++i) {
+      Dd atp, pgp;
+      for (Eigen::Index k = 0; k < n; ++k) {
+        AddProduct(atp, A(k, i), P(k, j));
+        AddProduct(pgp, PG[static_cast<size_t>(k * n + i)], P(k, j));
+      }
+      // (A'P)' = PA entry (i, j) is (A'P)(j, i): the sum over k of A(k, j) P(k, i).
+      Dd res = atp;
+      for (Eigen::Index k = 0; k < n; ++k) AddProduct(res, A(k, j), P(k, i));
+      AddProduct(res, pgp, -1.0);
+      AddProduct(res, Q(i, j), 1.0);
+      ws.nn3(i, j) = res.hi + res.lo;
+      atp2 += atp.hi * atp.hi;
+      pgp2 += pgp.hi * pgp.hi;
+      res2 += ws.nn3(i, j) * ws.nn3(i, j);
+    }
+  const double denom = 2.0 * std::sqrt(atp2) + std::sqrt(pgp2) + Q.norm();
+  return denom > 0.0 ? std::sqrt(res2) / denom : std::sqrt(res2);
+}
+
+}  // namespace
+
+double RefineInExtendedPrecision(const ConstMat& A, const ConstMat& B, const ConstMat& Q,
+                                 const CareOptions& options, CareWorkspace& ws,
+                                 CareSummary& summary) {
+  std::vector<Dd> PG(static_cast<size_t>(A.rows() * A.rows()));
+  double extended = ExtendedResidualInto(A, Q, ws, PG);
+  for (int i = 0; i < options.max_adaptive_refinement_steps; ++i) {
+    ws.nn4 = ws.P;
+    if (!NewtonKleinmanStep(A, B, ws)) {
+      ws.P = ws.nn4;
+      break;
+    }
+    ws.K.noalias() = ws.Rinv_Bt * ws.P;
+    const double refined = ExtendedResidualInto(A, Q, ws, PG);
+    if (!(refined < extended)) {
+      ws.P = ws.nn4;
+      break;
+    }
+    extended = refined;
+    ++summary.refinement_steps_done;
+    if ((ws.P - ws.nn4).norm() <= 4 * std::numeric_limits<double>::epsilon() * ws.P.norm()) break;
+  }
+  ws.K.noalias() = ws.Rinv_Bt * ws.P;
+  return CareResidualInto(A, B, Q, ws);
 }
 
 }  // namespace nfoc::internal
