@@ -178,8 +178,10 @@ void Diagnose(const Eigen::Ref<const Eigen::MatrixXd>& A,
 // and NfocController's cold solves; RequireInvertibleR for parsers). R is part of the problem's
 // statement: one the solve cannot invert is bad input, whatever A, B and Q are. No allocation:
 // @p llt has factored R in place, and @p scratch is m x m.
-void RequireUsableR(const Eigen::Ref<const Eigen::MatrixXd>& R,
-                    const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>>& llt, Eigen::MatrixXd& scratch) {
+// Returns that reciprocal condition number (1 for m = 1).
+double RequireUsableR(const Eigen::Ref<const Eigen::MatrixXd>& R,
+                      const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>>& llt,
+                      Eigen::MatrixXd& scratch) {
   if (!internal::IsSymmetric(R)) throw InputError("R", "is not symmetric (to 1e-12 relative)");
   if (llt.info() != Eigen::Success || !(llt.matrixLLT().diagonal().minCoeff() > 0.0))
     throw InputError("R", "is not positive definite (its Cholesky factorisation fails)");
@@ -191,7 +193,7 @@ void RequireUsableR(const Eigen::Ref<const Eigen::MatrixXd>& R,
   // correct digit, and a P from it would solve some other problem. R = [[2, 2], [2, 2]] passes
   // Cholesky by one rounding and has rcond(S) about 6e-17.
   const Eigen::Index m = R.rows();
-  if (m == 1) return;  // S = 1: a positive scalar is perfectly conditioned, however small
+  if (m == 1) return 1.0;  // S = 1: a positive scalar is perfectly conditioned, however small
   // S^-1 = D^1/2 R^-1 D^1/2, column by column into the scratch. Square roots taken one by one:
   // d(i) d(j) under- or overflows for R = 1e-320 or 1e200.
   const auto sqrt_d = R.diagonal().array().sqrt();
@@ -215,6 +217,7 @@ void RequireUsableR(const Eigen::Ref<const Eigen::MatrixXd>& R,
                                       "number {:.1e} (scaled to a unit diagonal), below m eps = "
                                       "{:.1e}",
                                       rcond, floor));
+  return rcond;
 }
 
 }  // namespace
@@ -271,7 +274,7 @@ void SolveCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
 
   // A finite R is checked first, so that whether R is refused does not depend on A, B and Q.
   Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(ws.Rchol = R);
-  if (R.allFinite()) RequireUsableR(R, llt, ws.Rmm);
+  const double r_rcond = R.allFinite() ? RequireUsableR(R, llt, ws.Rmm) : 1.0;
   if (!A.allFinite() || !B.allFinite() || !Q.allFinite() || !R.allFinite()) {
     summary.status = CareStatus::kNonFiniteInput;
     summary.message = "A, B, Q or R contains NaN or Inf";
@@ -334,9 +337,10 @@ void SolveCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
   }
 
   if (options.max_adaptive_refinement_steps > 0 &&
-      internal::SpectralGap(A, Q, ws, summary.closed_loop_eigenvalues) <
-          internal::kExtendedRefinementGap)
-    residual = internal::RefineInExtendedPrecision(A, B, Q, options, ws, summary);
+      (r_rcond < internal::kExtendedRefinementGap ||
+       internal::SpectralGap(A, Q, ws, summary.closed_loop_eigenvalues) <
+           internal::kExtendedRefinementGap))
+    residual = internal::RefineInExtendedPrecision(A, B, Q, R, options, ws, summary);
 
   summary.relative_residual = residual;
   summary.spectral_abscissa = summary.closed_loop_eigenvalues.real().maxCoeff();

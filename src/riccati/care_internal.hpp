@@ -64,19 +64,25 @@ bool NewtonKleinmanStep(const ConstMat& A, const ConstMat& B, CareWorkspace& ws)
 // already eps ||H|| ||P||.
 double SpectralGap(const ConstMat& A, const ConstMat& Q, const CareWorkspace& ws,
                    const Eigen::VectorXcd& closed_loop_eigenvalues);
-// Below this gap the eps / gap error can exceed 2e-11 relative, and SolveCare refines. Not
+// Below this gap (or reciprocal condition number of R) the eps / gap error can exceed 2e-11
+// relative, and SolveCare refines. Not
 // higher: the robot's models (gap 5e-5 upright, 4e-4 at 85 deg) come out of the Schur step at
 // 1e-12 error, and the refinement would double the cost of their solve for that last digit.
 inline constexpr double kExtendedRefinementGap = 1e-5;
 
-// Newton-Kleinman steps whose residual A'P + PA - PGP + Q (G = ws.G) is summed in double-double
-// and rounded once: mixed-precision iterative refinement, which converges to
-// the double-rounded solution while eps / gap < 1 (Higham, Accuracy and Stability, ch. 12). A step
-// is kept only if it lowers the extended residual; stops once a correction is below 4 eps ||P||.
-// Allocates its double-double scratch (only ill-separated problems get here). Returns the relative
-// residual in double (CareResidualInto) of the P it leaves, and refreshes ws.K.
+// Newton-Kleinman steps whose residual A'P + PA - (B'P)' R^-1 (B'P) + Q is summed in
+// double-double from the caller's data and rounded once: mixed-precision iterative refinement,
+// which converges to the double-rounded solution while the double Lyapunov solve still contracts
+// (Higham, Accuracy and Stability, ch. 12). R^-1 B'P is refined against R itself, not taken from
+// the rounded G = B R^-1 B': with R ill conditioned (CAREX 2.2) G alone is wrong by eps cond(R).
+// For SolveCare when the spectral gap or R's reciprocal condition number (scaled to a unit
+// diagonal) is below kExtendedRefinementGap. A step is kept only if it lowers the extended
+// residual; stops once a correction is below 4 eps ||P||. Allocates its double-double scratch.
+// Needs R's Cholesky factor in ws.Rchol (lower triangle). Returns the relative residual, summed
+// the same way, of the P it leaves (CareResidualInto's in double would be rounding in R^-1 B'
+// once cond(R) is large), and leaves K = R^-1 B'P from the refined solve in ws.K.
 double RefineInExtendedPrecision(const ConstMat& A, const ConstMat& B, const ConstMat& Q,
-                                 const CareOptions& options, CareWorkspace& ws,
+                                 const ConstMat& R, const CareOptions& options, CareWorkspace& ws,
                                  CareSummary& summary);
 
 }  // namespace nfoc::internal

@@ -236,30 +236,57 @@ inline void AddProduct(Dd& acc, double a, double b) {
   AddProduct(acc, Dd{a, 0.0}, b);
 }
 
-// Res(P) = A'P + PA - PGP + Q summed in double-double from the double data, rounded into ws.nn3;
-// returns ||Res||_F over the denominator of CareRelativeResidual. @p PG is n x n scratch.
-double ExtendedResidualInto(const ConstMat& A, const ConstMat& Q, CareWorkspace& ws,
-                            std::vector<Dd>& PG) {
-  const Eigen::Index n = A.rows();
+inline void AddProduct(Dd& acc, const Dd& x, const Dd& y) {
+  AddProduct(acc, x, y.hi);
+  AddProduct(acc, Dd{x.hi, 0.0}, y.lo);
+}
+
+struct ExtendedScratch {
+  std::vector<Dd> BtP, K;  // m x n, column-major
+  Eigen::MatrixXd rhs;     // m x n
+};
+
+// Res(P) = A'P + PA - (B'P)' K + Q, K = R^-1 B'P, summed in double-double from the double data,
+// rounded into ws.nn3; returns ||Res||_F over the denominator of CareRelativeResidual. K is the
+// double solve with R's Cholesky factor plus one correction from its double-double residual
+// B'P - R K (iterative refinement of the linear solve).
+double ExtendedResidualInto(const ConstMat& A, const ConstMat& B, const ConstMat& Q,
+                            const ConstMat& R, CareWorkspace& ws, ExtendedScratch& x) {
+  const Eigen::Index n = A.rows(), m = B.cols();
   const Eigen::MatrixXd& P = ws.P;
-  const Eigen::MatrixXd& G = ws.G;
+  const auto at = [m](Eigen::Index i, Eigen::Index j) { return static_cast<size_t>(j * m + i); };
   for (Eigen::Index j = 0; j < n; ++j)
-    for (Eigen::Index i = 0; i < n; ++i) {
+    for (Eigen::Index i = 0; i < m; ++i) {
       Dd acc;
-      for (Eigen::Index k = 0; k < n; ++k) AddProduct(acc, P(i, k), G(k, j));
-      PG[static_cast<size_t>(j * n + i)] = acc;
+      for (Eigen::Index k = 0; k < n; ++k) AddProduct(acc, B(k, i), P(k, j));
+      x.BtP[at(i, j)] = acc;
+      x.rhs(i, j) = acc.hi + acc.lo;
     }
+  const auto L = ws.Rchol.triangularView<Eigen::Lower>();
+  L.solveInPlace(x.rhs);
+  L.adjoint().solveInPlace(x.rhs);
+  const Eigen::MatrixXd K0 = x.rhs;
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = 0; i < m; ++i) {
+      Dd r = x.BtP[at(i, j)];
+      for (Eigen::Index k = 0; k < m; ++k) AddProduct(r, Dd{-R(i, k), 0.0}, K0(k, j));
+      x.rhs(i, j) = r.hi + r.lo;
+    }
+  L.solveInPlace(x.rhs);
+  L.adjoint().solveInPlace(x.rhs);
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = 0; i < m; ++i) x.K[at(i, j)] = TwoSum(K0(i, j), x.rhs(i, j));
   double atp2 = 0.0, pgp2 = 0.0, res2 = 0.0;
   for (Eigen::Index j = 0; j < n; ++j)
     for (Eigen::Index i = 0; i < n; ++i) {
-      Dd atp, pgp;
+      Dd atp, pgp, pa;
       for (Eigen::Index k = 0; k < n; ++k) {
         AddProduct(atp, A(k, i), P(k, j));
-        AddProduct(pgp, PG[static_cast<size_t>(k * n + i)], P(k, j));
+        AddProduct(pa, A(k, j), P(k, i));  // (PA)(i, j) = (A'P)(j, i)
       }
-      // (A'P)' = PA entry (i, j) is (A'P)(j, i): the sum over k of A(k, j) P(k, i).
+      for (Eigen::Index k = 0; k < m; ++k) AddProduct(pgp, x.BtP[at(k, i)], x.K[at(k, j)]);
       Dd res = atp;
-      for (Eigen::Index k = 0; k < n; ++k) AddProduct(res, A(k, j), P(k, i));
+      AddProduct(res, pa, 1.0);
       AddProduct(res, pgp, -1.0);
       AddProduct(res, Q(i, j), 1.0);
       ws.nn3(i, j) = res.hi + res.lo;
@@ -274,10 +301,12 @@ double ExtendedResidualInto(const ConstMat& A, const ConstMat& Q, CareWorkspace&
 }  // namespace
 
 double RefineInExtendedPrecision(const ConstMat& A, const ConstMat& B, const ConstMat& Q,
-                                 const CareOptions& options, CareWorkspace& ws,
+                                 const ConstMat& R, const CareOptions& options, CareWorkspace& ws,
                                  CareSummary& summary) {
-  std::vector<Dd> PG(static_cast<size_t>(A.rows() * A.rows()));
-  double extended = ExtendedResidualInto(A, Q, ws, PG);
+  const size_t mn = static_cast<size_t>(B.rows() * B.cols());
+  ExtendedScratch scratch{std::vector<Dd>(mn), std::vector<Dd>(mn),
+                          Eigen::MatrixXd(B.cols(), B.rows())};
+  double extended = ExtendedResidualInto(A, B, Q, R, ws, scratch);
   for (int i = 0; i < options.max_adaptive_refinement_steps; ++i) {
     ws.nn4 = ws.P;
     if (!NewtonKleinmanStep(A, B, ws)) {
@@ -285,7 +314,7 @@ double RefineInExtendedPrecision(const ConstMat& A, const ConstMat& B, const Con
       break;
     }
     ws.K.noalias() = ws.Rinv_Bt * ws.P;
-    const double refined = ExtendedResidualInto(A, Q, ws, PG);
+    const double refined = ExtendedResidualInto(A, B, Q, R, ws, scratch);
     if (!(refined < extended)) {
       ws.P = ws.nn4;
       break;
@@ -294,8 +323,15 @@ double RefineInExtendedPrecision(const ConstMat& A, const ConstMat& B, const Con
     ++summary.refinement_steps_done;
     if ((ws.P - ws.nn4).norm() <= 4 * std::numeric_limits<double>::epsilon() * ws.P.norm()) break;
   }
-  ws.K.noalias() = ws.Rinv_Bt * ws.P;
-  return CareResidualInto(A, B, Q, ws);
+  // The residual and K of the P kept (a rejected step's were computed last), K from its refined
+  // solve rather than the rounded R^-1 B'.
+  extended = ExtendedResidualInto(A, B, Q, R, ws, scratch);
+  for (Eigen::Index j = 0; j < ws.K.cols(); ++j)
+    for (Eigen::Index i = 0; i < ws.K.rows(); ++i) {
+      const Dd& k = scratch.K[static_cast<size_t>(j * ws.K.rows() + i)];
+      ws.K(i, j) = k.hi + k.lo;
+    }
+  return extended;
 }
 
 }  // namespace nfoc::internal
