@@ -408,7 +408,7 @@ TEST(CareCarex, Carex28NearTheAxisIsRefusedByDefault) {
 // axis (each a double eigenvalue, a Jordan block), so there is no stabilising solution. Rounding
 // splits a Jordan block by ~sqrt(eps) ||H|| = 1e-8 ||H||, far above the default tolerance
 // (1e-13 ||H||): by default neither method can tell, and any "success" has a stability margin
-// at that rounding level. With a tolerance at the sqrt(eps) level the Schur method refuses.
+// at that rounding level. With a tolerance at the sqrt(eps) level both methods refuse.
 TEST_P(CareMethodTest, Carex25OnTheAxis) {
   const Problem p = Carex25(0.0);
   const Solved s = Solve(p, GetParam());
@@ -417,13 +417,11 @@ TEST_P(CareMethodTest, Carex25OnTheAxis) {
   if (s.summary.IsUsable()) {
     EXPECT_GT(s.summary.spectral_abscissa, -1e-7) << "a margin above rounding would be wrong";
   }
-  if (GetParam() == CareMethod::kHamiltonianSchur) {
-    CareOptions strict;
-    strict.imaginary_axis_tolerance = 1e-7;
-    const Solved t = Solve(p, GetParam(), strict);
-    EXPECT_EQ(t.summary.status, CareStatus::kImaginaryAxisEigenvalues) << t.summary.BriefReport();
-    EXPECT_NE(t.summary.message.find("imaginary axis"), std::string::npos) << t.summary.message;
-  }
+  CareOptions strict;
+  strict.imaginary_axis_tolerance = 1e-7;
+  const Solved t = Solve(p, GetParam(), strict);
+  EXPECT_EQ(t.summary.status, CareStatus::kImaginaryAxisEigenvalues) << t.summary.BriefReport();
+  EXPECT_NE(t.summary.message.find("imaginary axis"), std::string::npos) << t.summary.message;
 }
 
 // --- 4. Each failure cause ------------------------------------------------------------------

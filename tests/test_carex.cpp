@@ -15,7 +15,6 @@
 // of their own; a factor 10 covers the constants, and a method that loses digits to scaling or
 // to a badly separated spectrum is off by orders of magnitude, not by a factor. Where no
 // stabilising solution exists (2.5 at eps = 0), both must refuse with a status.
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -53,7 +52,8 @@ using MatrixCld = Eigen::Matrix<std::complex<long double>, Eigen::Dynamic, Eigen
 struct Carex {
   std::string name;
   MatrixXd A, B, Q, R;
-  MatrixXd X;  // BB01AD's exact solution, when it has one (else empty)
+  MatrixXd X;            // BB01AD's exact solution, when it has one (else empty)
+  bool on_axis = false;  // no stabilising solution: Hamiltonian eigenvalues on the axis
 };
 
 // Leading dimension for every array: the largest example in the suite is n = 64, and 4.4 at its
@@ -114,6 +114,7 @@ Carex Generate(const Request& req) {
   e.R = view(g, m, m);
   e.Q = view(q, n, n);
   if (vec[8]) e.X = view(x, n, n);
+  e.on_axis = req.group == 2 && req.number == 5 && dpar[0] == 0.0;
   return e;
 }
 
@@ -260,8 +261,17 @@ void PrintHeader() {
 
 // Solves @p e both ways, prints its row of the table and checks the claim.
 void Compare(const Carex& e) {
-  const Outcome ours = Solve(e, CareMethod::kHamiltonianSchur);
-  const Outcome slicot = Solve(e, CareMethod::kSlicotSb02od);
+  Outcome ours = Solve(e, CareMethod::kHamiltonianSchur);
+  Outcome slicot = Solve(e, CareMethod::kSlicotSb02od);
+  // Refused by default as too near the axis to certify (2.8 at eps = 1e-6: |Re| = 5e-13, below
+  // imaginary_axis_tolerance * ||H||, by both). Asked for answers anyway, ours must be as good as
+  // SB02OD's.
+  const bool near_axis = ours.summary.status == CareStatus::kImaginaryAxisEigenvalues && !e.on_axis;
+  if (near_axis) {
+    EXPECT_NE(slicot.summary.status, CareStatus::kSuccess) << e.name;
+    ours = Solve(e, CareMethod::kHamiltonianSchur, 0.0);
+    slicot = Solve(e, CareMethod::kSlicotSb02od, 0.0);
+  }
   Ref ref;
   if (e.X.size() != 0) {
     ref.P = e.X.cast<long double>();
@@ -280,9 +290,10 @@ void Compare(const Carex& e) {
   };
   // An error within 10 times the reference's own is not resolved by it.
   const double floor = std::max(kErrorFloor, 10 * ref.accuracy);
-  std::printf("[ measured ] %-22s %4d %-18s %-18s %9.2e %9.2e %s\n", e.name.c_str(),
-              static_cast<int>(e.A.rows()), ToString(ours.summary.status),
-              ToString(slicot.summary.status), err(ours), err(slicot),
+  std::printf("[ measured ] %-22s %4d %-18s %-18s %9.2e %9.2e %s\n",
+              (e.name + (near_axis ? " (tol 0)" : "")).c_str(), static_cast<int>(e.A.rows()),
+              ToString(ours.summary.status), ToString(slicot.summary.status), err(ours),
+              err(slicot),
               ref.P.size() == 0 ? "no reference"
               : e.X.size() != 0 ? "exact X"
                                 : ("long double, " + Short(ref.accuracy)).c_str());
@@ -291,19 +302,8 @@ void Compare(const Carex& e) {
   // SB02OD's answer counts whenever it formed one, also when our wrapper marked it inaccurate.
   if (slicot.formed()) {
     ASSERT_NE(ref.P.size(), 0) << where << ": no reference";
-    if (ours.summary.status == CareStatus::kImaginaryAxisEigenvalues) {
-      // Refused by default as too near the axis to certify (2.8 at eps = 1e-6: |Re| = 5e-13,
-      // below imaginary_axis_tolerance * ||H||). Asked for an answer anyway, ours must be as
-      // good as SB02OD's.
-      const Outcome forced = Solve(e, CareMethod::kHamiltonianSchur, 0.0);
-      std::printf("[ measured ] %-22s      forced (imaginary_axis_tolerance 0): %s, err %.2e\n",
-                  e.name.c_str(), ToString(forced.summary.status), err(forced));
-      EXPECT_TRUE(forced.summary.IsUsable()) << where;
-      EXPECT_LE(err(forced), std::max(kVsSlicot * err(slicot), floor)) << where;
-    } else {
-      EXPECT_TRUE(ours.summary.IsUsable()) << where;
-      EXPECT_LE(err(ours), std::max(kVsSlicot * err(slicot), floor)) << where;
-    }
+    EXPECT_TRUE(ours.summary.IsUsable()) << where;
+    EXPECT_LE(err(ours), std::max(kVsSlicot * err(slicot), floor)) << where;
   }
   // The residual reported is the returned P's, recomputed here in long double: within a factor 2,
   // or both at rounding level (below 1e-15, where the last bits of a norm differ).
@@ -313,6 +313,18 @@ void Compare(const Carex& e) {
                 (ours.summary.relative_residual <= 2 * recomputed &&
                  recomputed <= 2 * ours.summary.relative_residual))
         << where << ": recomputed " << recomputed;
+  }
+  // 2.5 at eps = 0 has Hamiltonian eigenvalues +-i, double, on the axis: no stabilising
+  // solution. Rounding splits each Jordan block by about sqrt(eps) ||H||, so by default both
+  // methods return a P whose closed loop is "stable" by that much; with the tolerance at the
+  // sqrt(eps) level both refuse.
+  if (e.on_axis) {
+    EXPECT_GT(ours.summary.spectral_abscissa, -1e-7) << where;
+    for (CareMethod method : {CareMethod::kHamiltonianSchur, CareMethod::kSlicotSb02od}) {
+      const Outcome strict = Solve(e, method, 1e-7);
+      EXPECT_EQ(strict.summary.status, CareStatus::kImaginaryAxisEigenvalues)
+          << e.name << " " << strict.summary.BriefReport();
+    }
   }
   if (!ours.summary.IsUsable() && !slicot.summary.IsUsable()) {
     EXPECT_NE(ours.summary.status, CareStatus::kNotSolved) << where;

@@ -300,6 +300,18 @@ void SolveCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
     internal::SolveCareHamiltonianSchur(A, B, Q, options, ws, summary);
   } else {
     internal::SolveCareSlicot(A, B, Q, R, ws, summary);
+    // SB02OD has no such tolerance of its own: the same test as the Schur method's, on the
+    // eigenvalues of its stable deflating subspace, so that one option means one thing.
+    const double gap = summary.status == CareStatus::kSuccess
+                           ? internal::SpectralGap(A, Q, ws, summary.closed_loop_eigenvalues)
+                           : 1.0;
+    if (!(gap > options.imaginary_axis_tolerance)) {
+      summary.status = CareStatus::kImaginaryAxisEigenvalues;
+      summary.message = fmt::format(
+          "SB02OD: closed-loop eigenvalues on or too near the imaginary axis: smallest |Re| is "
+          "{:.3e} of ||H||_F, the tolerance {:.1e}",
+          gap, options.imaginary_axis_tolerance);
+    }
   }
   if (summary.status != CareStatus::kSuccess) {
     // A backend that stopped part-way may have written eigenvalues of a subspace that gives no P.

@@ -69,7 +69,9 @@ void SolveCareSlicot(const ConstMat& A, const ConstMat& B, const ConstMat& Q, co
       return;
     case 5:
       summary.status = CareStatus::kImaginaryAxisEigenvalues;
-      summary.message = "SB02OD: the stable deflating subspace does not have dimension n";
+      summary.message =
+          "SB02OD: the stable deflating subspace does not have dimension n: eigenvalues on or too "
+          "near the imaginary axis";
       return;
     case 6:
       summary.status = CareStatus::kSingularSolutionBasis;

@@ -56,9 +56,19 @@ struct CareOptions {
   /// lowers the residual. A backward-stable solution has a residual of a few eps; badly scaled
   /// models (the robot near x3 = +-90 deg) come out of the Schur step at 1e-11 and one step brings
   /// them back to ~1e-14. Costs one n x n Schur form per step, and nothing when not triggered.
+  ///
+  /// The same budget serves a second refinement where double cannot resolve the solution: when
+  /// the closed loop's slowest |Re lambda| is below 1e-5 ||H||_F (H the Hamiltonian of the
+  /// caller's data), or R's reciprocal condition number (scaled to a unit diagonal) is below
+  /// 1e-5, the Schur step's error is up to eps over that, whatever the residual says. Newton
+  /// steps whose residual is summed in double-double (and R^-1 B'P refined against R) then bring
+  /// P to double's accuracy. Costs a few O(n^3) passes in software double-double, allocates, and
+  /// is off with max_adaptive_refinement_steps = 0.
   double adaptive_refinement_threshold = 1e-12;
   int max_adaptive_refinement_steps = 3;
-  /// A Hamiltonian eigenvalue with |Re| < tolerance * ||H||_F counts as on the imaginary axis.
+  /// A Hamiltonian eigenvalue with |Re| < tolerance * ||H||_F counts as on the imaginary axis
+  /// (both methods; for SB02OD, on the eigenvalues of the stable deflating subspace, against the
+  /// unscaled H = [A, -G; -Q, -A']).
   double imaginary_axis_tolerance = 1e-13;
   /// kInaccurate above this relative residual (see CareSummary::relative_residual).
   double residual_tolerance = 1e-8;
@@ -76,7 +86,9 @@ struct CareSummary {
   /// Empty on success. The default is short enough for the small-string buffer, so a fresh
   /// summary costs no heap allocation for it.
   std::string message = "not solved";
-  /// ||A'P + PA - PGP + Q||_F / (||A'P||_F + ||PA||_F + ||PGP||_F + ||Q||_F), G = B R^-1 B'.
+  /// ||A'P + PA - PGP + Q||_F / (||A'P||_F + ||PA||_F + ||PGP||_F + ||Q||_F), G = B R^-1 B', of
+  /// the returned P on the caller's A, B, Q, R (never a scaled copy); summed in double-double
+  /// when the second refinement (CareOptions) ran.
   double relative_residual = -1.0;
   /// Reciprocal condition number of U11 (Hamiltonian) or SLICOT's RCOND.
   double rcond = -1.0;
@@ -119,7 +131,9 @@ struct CareWorkspace {
 };
 
 /// Solves the CARE into ws.P and ws.K.
-/// @param A n x n, @param B n x m, @param Q n x n symmetric PSD, @param R m x m symmetric PD.
+/// @param A n x n, @param B n x m, @param Q n x n symmetric, possibly indefinite (as in SLICOT
+/// and MATLAB's icare: the solve succeeds whenever a stabilising solution exists, and P need not
+/// then be positive semidefinite), @param R m x m symmetric PD.
 /// @throws InputError for wrong sizes, and InputError("R") for a finite R that is not symmetric,
 ///         not positive definite, or singular to working precision (reciprocal condition number,
 ///         scaled to a unit diagonal, below m eps): the problem is then not well posed. Every
