@@ -310,7 +310,7 @@ TEST_F(Cli, CareDoubleIntegratorText) {
   const fs::path in = Write("di.json", kDoubleIntegrator);
   const Result r = Run({"care", "--input", in.string()});
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("1.732050808"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("1.73205080756887"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("residual"), std::string::npos);
 }
 
@@ -326,6 +326,43 @@ TEST_F(Cli, CareUnstabilisableIsExitOneWithStatus) {
   const Result text = Run({"care", "--input", in.string()});
   EXPECT_EQ(text.code, 1);
   EXPECT_EQ(std::count(text.err.begin(), text.err.end(), '\n'), 1) << text.err;
+}
+
+// An indefinite Q is accepted whenever a stabilising solution exists (as SLICOT and icare do):
+// x' = x + u, q = -0.5 has p = 1 + sqrt(0.5). With q = -2 there is none (Hamiltonian eigenvalues
+// +-i): exit 1 with the status, not exit 2.
+TEST_F(Cli, CareIndefiniteQ) {
+  const Result ok =
+      Run({"care", "--input",
+           Write("q.json", R"({"A": [[1]], "B": [[1]], "Q": [[-0.5]], "R": [[1]]})").string(),
+           "--json"});
+  ASSERT_EQ(ok.code, 0) << ok.err;
+  // A perfectly conditioned scalar: 1e-14 is a few tens of ulps.
+  EXPECT_NEAR(json::parse(ok.out).at("P")[0][0].get<double>(), 1 + std::sqrt(0.5), 1e-14);
+  const Result none =
+      Run({"care", "--input",
+           Write("none.json", R"({"A": [[1]], "B": [[1]], "Q": [[-2]], "R": [[1]]})").string(),
+           "--json"});
+  EXPECT_EQ(none.code, 1) << none.err;
+  EXPECT_EQ(json::parse(none.out).at("status"), "imaginary_axis_eigenvalues");
+}
+
+// The text output prints P and K to round-trip precision: the numbers a user copies are the P
+// whose residual is reported.
+TEST_F(Cli, CareTextPrintsTheReturnedP) {
+  const Result r =
+      Run({"care", "--input",
+           Write("s.json", R"({"A": [[1]], "B": [[1]], "Q": [[1e-7]], "R": [[1e5]]})").string()});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Result j =
+      Run({"care", "--input",
+           Write("s2.json", R"({"A": [[1]], "B": [[1]], "Q": [[1e-7]], "R": [[1e5]]})").string(),
+           "--json"});
+  ASSERT_EQ(j.code, 0) << j.err;
+  const double p = json::parse(j.out).at("P")[0][0].get<double>();
+  const std::string::size_type at = r.out.find('[');
+  ASSERT_NE(at, std::string::npos) << r.out;
+  EXPECT_EQ(std::stod(r.out.substr(at + 1)), p) << r.out;
 }
 
 // A failed solve's JSON holds no closed loop: null like P and K, never uninitialised numbers
@@ -552,11 +589,6 @@ const std::vector<BadInput>& BadInputs() {
       {"MaxPrecisionBelowStart",
        {"simulate", "--pitch", "10", "--saturation", "48", "--max-precision", "100"},
        "--max-precision"},
-      {"CareQIndefinite",
-       {"care", "--input", "{json}"},
-       "Q",
-       "",
-       R"({"A": [[0, 1], [0, 0]], "B": [[0], [1]], "Q": [[-1, 0], [0, 1]], "R": [[1]]})"},
       {"CareQNotSymmetric",
        {"care", "--input", "{json}"},
        "Q",

@@ -44,9 +44,11 @@ Command AddCare(CLI::App& app) {
       j["K"] = s.IsUsable() ? ToJson(ws.K) : nlohmann::json(nullptr);
       std::cout << j.dump(2) << "\n";
     } else if (s.IsUsable()) {
+      // Round-trip precision: the P printed is the P whose residual is reported (9 fixed
+      // decimals wiped out the digits of a P with entries of 1e-6, or of 1e6).
       std::cout << "P =\n"
-                << FormatMatrix(ws.P, 9) << "K =\n"
-                << FormatMatrix(ws.K, 9) << s.BriefReport() << "\n";
+                << FormatMatrixExact(ws.P) << "K =\n"
+                << FormatMatrixExact(ws.K) << s.BriefReport() << "\n";
     }
     if (!s.IsUsable()) {
       std::cerr << "nfoc care: " << s.BriefReport() << "\n";

@@ -77,5 +77,7 @@ RunNumerics UnpackNumerics(const std::vector<double>& w);
 std::uint64_t ParseSeed(const std::string& text);
 
 std::string FormatMatrix(const Eigen::MatrixXd& M, int decimals, const std::string& indent = "  ");
+/// The same with each entry in the shortest form that reads back as the same double.
+std::string FormatMatrixExact(const Eigen::MatrixXd& M, const std::string& indent = "  ");
 
 }  // namespace nfoc::cli

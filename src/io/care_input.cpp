@@ -6,7 +6,6 @@
 #include <vector>
 
 #include <fmt/format.h>
-#include <Eigen/Eigenvalues>
 #include <nlohmann/json.hpp>
 
 #include "nfoc/error.hpp"
@@ -154,17 +153,11 @@ CareProblem ParseCareProblem(const std::string& text, const std::string& origin)
   internal::RequireSize("Q", p.Q, n, n);
   internal::RequireSize("R", p.R, m, m);
 
-  // Eq. (9) asks for Q symmetric positive semidefinite and R symmetric positive definite; a file
-  // that breaks this is bad input (exit 2), not a numerical failure of the solver.
+  // Q and R symmetric, R positive definite and invertible; Q may be indefinite (H-infinity
+  // problems, or a PSD Q with eigenvalues made slightly negative by rounding): whether a
+  // stabilising solution exists is the solver's to decide, and it says so with a status.
   RequireSymmetric("Q", p.Q);
   RequireSymmetric("R", p.R);
-  const Eigen::MatrixXd Qs = 0.5 * (p.Q + p.Q.transpose());
-  const Eigen::VectorXd q_eig = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Qs).eigenvalues();
-  // Eigenvalues of a PSD matrix come out negative by rounding, about n eps ||Q|| (n <= 200, so
-  // below 5e-14 ||Q||): 1e-12 ||Q|| accepts those and rejects a genuinely indefinite Q.
-  if (q_eig.minCoeff() < -1e-12 * std::max(1.0, q_eig.cwiseAbs().maxCoeff()))
-    throw InputError(
-        "Q", fmt::format("must be positive semidefinite, has eigenvalue {:.6g}", q_eig.minCoeff()));
   // The solver's own check, so "accepted here" and "accepted there" agree.
   RequireInvertibleR(p.R);
   return p;
