@@ -229,8 +229,8 @@ constexpr double kErrorFloor = 1e-13;
 std::vector<Request> Collection() {
   std::vector<Request> r;
   for (int k = 1; k <= 6; ++k) r.push_back({1, k});
-  const std::vector<std::vector<double>> eps = {{1, 1e-3, 1e-6}, {1, 1e-4, 1e-8}, {1, 1e3, 1e7},
-                                                {1, 1e-3, 1e-7}, {1, 1e-3, 1e-6}, {1, 1e3, 1e7},
+  const std::vector<std::vector<double>> eps = {{1, 1e-3, 1e-6}, {1, 1e-4, 1e-8},    {1, 1e3, 1e7},
+                                                {1, 1e-3, 1e-7}, {1, 1e-3, 1e-6, 0}, {1, 1e3, 1e7},
                                                 {1, 1e-3, 1e-6}, {1, 1e-3, 1e-6}};
   for (int k = 1; k <= 8; ++k)
     for (double v : eps[k - 1]) {
