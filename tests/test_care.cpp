@@ -350,10 +350,9 @@ TEST(CareCarex, SchurIsAsAccurateAsSlicot) {
       // Ill conditioned: cond ~ eps = 1e7, so errors up to ~1e-9 are within the bound.
       {"2.3 eps=1e7", Carex23(1e7), 1e-8, kVsSlicotFactor},
       // Stable/unstable eigenvalues +-1.4e-6 apart: the invariant subspace has condition
-      // ||H|| / 2.8e-6 ~ 2e6, so eps * 2e6 ~ 5e-10 is the bound a Schur method can promise. SB02OD
-      // does much better here (1.8e-16): its pencil keeps this example's decoupled structure.
-      // We are within the bound but not within 10x of SLICOT, and say so: factor 1e6.
-      {"2.4 eps=1e-6", Carex24(1e-6), 1e-9, 1e6},
+      // ||H|| / 2.8e-6 ~ 2e6, so the Schur step alone gives 1e-11. The spectral gap (4e-7 of
+      // ||H||) triggers Newton steps on a double-double residual, which bring it to eps.
+      {"2.4 eps=1e-6", Carex24(1e-6), 1e-14, kVsSlicotFactor},
       // Eigenvalues -1e-6 +- i: the same 1/eps ~ 1e6 sensitivity.
       {"2.5 eps=1e-6", Carex25(1e-6), 1e-9, kVsSlicotFactor},
       // Scales 1e-7 .. 1e7 in the data, X ~ 1e14. Needs the solution-based rescaling: without it
@@ -409,7 +408,7 @@ TEST(CareCarex, Carex28NearTheAxisIsRefusedByDefault) {
 // axis (each a double eigenvalue, a Jordan block), so there is no stabilising solution. Rounding
 // splits a Jordan block by ~sqrt(eps) ||H|| = 1e-8 ||H||, far above the default tolerance
 // (1e-13 ||H||): by default neither method can tell, and any "success" has a stability margin
-// at that rounding level. With a tolerance at the sqrt(eps) level the Schur method refuses.
+// at that rounding level. With a tolerance at the sqrt(eps) level both methods refuse.
 TEST_P(CareMethodTest, Carex25OnTheAxis) {
   const Problem p = Carex25(0.0);
   const Solved s = Solve(p, GetParam());
@@ -418,13 +417,11 @@ TEST_P(CareMethodTest, Carex25OnTheAxis) {
   if (s.summary.IsUsable()) {
     EXPECT_GT(s.summary.spectral_abscissa, -1e-7) << "a margin above rounding would be wrong";
   }
-  if (GetParam() == CareMethod::kHamiltonianSchur) {
-    CareOptions strict;
-    strict.imaginary_axis_tolerance = 1e-7;
-    const Solved t = Solve(p, GetParam(), strict);
-    EXPECT_EQ(t.summary.status, CareStatus::kImaginaryAxisEigenvalues) << t.summary.BriefReport();
-    EXPECT_NE(t.summary.message.find("imaginary axis"), std::string::npos) << t.summary.message;
-  }
+  CareOptions strict;
+  strict.imaginary_axis_tolerance = 1e-7;
+  const Solved t = Solve(p, GetParam(), strict);
+  EXPECT_EQ(t.summary.status, CareStatus::kImaginaryAxisEigenvalues) << t.summary.BriefReport();
+  EXPECT_NE(t.summary.message.find("imaginary axis"), std::string::npos) << t.summary.message;
 }
 
 // --- 4. Each failure cause ------------------------------------------------------------------

@@ -217,8 +217,10 @@ void Diagnose(const Eigen::Ref<const Eigen::MatrixXd>& A,
 // and NfocController's cold solves; RequireInvertibleR for parsers). R is part of the problem's
 // statement: one the solve cannot invert is bad input, whatever A, B and Q are. No allocation:
 // @p llt has factored R in place, and @p scratch is m x m.
-void RequireUsableR(const Eigen::Ref<const Eigen::MatrixXd>& R,
-                    const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>>& llt, Eigen::MatrixXd& scratch) {
+// Returns that reciprocal condition number (1 for m = 1).
+double RequireUsableR(const Eigen::Ref<const Eigen::MatrixXd>& R,
+                      const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>>& llt,
+                      Eigen::MatrixXd& scratch) {
   if (!internal::IsSymmetric(R)) throw InputError("R", "is not symmetric (to 1e-12 relative)");
   if (llt.info() != Eigen::Success || !(llt.matrixLLT().diagonal().minCoeff() > 0.0))
     throw InputError("R", "is not positive definite (its Cholesky factorisation fails)");
@@ -230,7 +232,7 @@ void RequireUsableR(const Eigen::Ref<const Eigen::MatrixXd>& R,
   // correct digit, and a P from it would solve some other problem. R = [[2, 2], [2, 2]] passes
   // Cholesky by one rounding and has rcond(S) about 6e-17.
   const Eigen::Index m = R.rows();
-  if (m == 1) return;  // S = 1: a positive scalar is perfectly conditioned, however small
+  if (m == 1) return 1.0;  // S = 1: a positive scalar is perfectly conditioned, however small
   // S^-1 = D^1/2 R^-1 D^1/2, column by column into the scratch. Square roots taken one by one:
   // d(i) d(j) under- or overflows for R = 1e-320 or 1e200.
   const auto sqrt_d = R.diagonal().array().sqrt();
@@ -254,6 +256,7 @@ void RequireUsableR(const Eigen::Ref<const Eigen::MatrixXd>& R,
                                       "number {:.1e} (scaled to a unit diagonal), below m eps = "
                                       "{:.1e}",
                                       rcond, floor));
+  return rcond;
 }
 
 }  // namespace
@@ -310,7 +313,7 @@ void SolveCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
 
   // A finite R is checked first, so that whether R is refused does not depend on A, B and Q.
   Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(ws.Rchol = R);
-  if (R.allFinite()) RequireUsableR(R, llt, ws.Rmm);
+  const double r_rcond = R.allFinite() ? RequireUsableR(R, llt, ws.Rmm) : 1.0;
   if (!A.allFinite() || !B.allFinite() || !Q.allFinite() || !R.allFinite()) {
     summary.status = CareStatus::kNonFiniteInput;
     summary.message = "A, B, Q or R contains NaN or Inf";
@@ -336,6 +339,18 @@ void SolveCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
     internal::SolveCareHamiltonianSchur(A, B, Q, options, ws, summary);
   } else {
     internal::SolveCareSlicot(A, B, Q, R, ws, summary);
+    // SB02OD has no such tolerance of its own: the same test as the Schur method's, on the
+    // eigenvalues of its stable deflating subspace, so that one option means one thing.
+    const double gap = summary.status == CareStatus::kSuccess
+                           ? internal::SpectralGap(A, Q, ws, summary.closed_loop_eigenvalues)
+                           : 1.0;
+    if (!(gap > options.imaginary_axis_tolerance)) {
+      summary.status = CareStatus::kImaginaryAxisEigenvalues;
+      summary.message = fmt::format(
+          "SB02OD: closed-loop eigenvalues on or too near the imaginary axis: smallest |Re| is "
+          "{:.3e} of ||H||_F, the tolerance {:.1e}",
+          gap, options.imaginary_axis_tolerance);
+    }
   }
   if (summary.status != CareStatus::kSuccess) {
     // A backend that stopped part-way may have written eigenvalues of a subspace that gives no P.
@@ -371,6 +386,12 @@ void SolveCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
     residual = refined;
     ++summary.refinement_steps_done;
   }
+
+  if (options.max_adaptive_refinement_steps > 0 &&
+      (r_rcond < internal::kExtendedRefinementGap ||
+       internal::SpectralGap(A, Q, ws, summary.closed_loop_eigenvalues) <
+           internal::kExtendedRefinementGap))
+    residual = internal::RefineInExtendedPrecision(A, B, Q, R, options, ws, summary);
 
   summary.relative_residual = residual;
   summary.spectral_abscissa = summary.closed_loop_eigenvalues.real().maxCoeff();

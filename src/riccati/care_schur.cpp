@@ -3,6 +3,7 @@
 // gives P = U21 U11^-1. LAPACK's dgees orders the stable eigenvalues first.
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -193,6 +194,144 @@ bool NewtonKleinmanStep(const ConstMat& A, const ConstMat& B, CareWorkspace& ws)
   for (int j = 0; j < n; ++j)
     for (int i = 0; i < n; ++i) ws.P(i, j) -= 0.5 * (ws.nn3(i, j) + ws.nn3(j, i)) / scale;
   return true;
+}
+
+}  // namespace nfoc::internal
+
+namespace nfoc::internal {
+
+double SpectralGap(const ConstMat& A, const ConstMat& Q, const CareWorkspace& ws,
+                   const Eigen::VectorXcd& closed_loop_eigenvalues) {
+  const double h_norm = std::sqrt(2.0 * A.squaredNorm() + ws.G.squaredNorm() + Q.squaredNorm());
+  const double gap = closed_loop_eigenvalues.real().cwiseAbs().minCoeff();
+  return h_norm > 0.0 ? gap / h_norm : std::numeric_limits<double>::infinity();
+}
+
+namespace {
+
+// Double-double accumulation (Dekker; Hida, Li and Bailey's "sloppy" sum): a product of doubles
+// is exact as hi + lo through fma, and sums keep about 2 x 53 bits. Portable, unlike __float128
+// (the EV3's ARM build has none), and long double's 64 bits are too few: the refined P's error is
+// the residual's rounding over the gap, so the residual needs about eps * gap.
+struct Dd {
+  double hi = 0.0, lo = 0.0;
+};
+inline Dd QuickTwoSum(double a, double b) {
+  const double s = a + b;
+  return {s, b - (s - a)};
+}
+inline Dd TwoSum(double a, double b) {
+  const double s = a + b, bb = s - a;
+  return {s, (a - (s - bb)) + (b - bb)};
+}
+// acc += x * b, x double-double.
+inline void AddProduct(Dd& acc, const Dd& x, double b) {
+  const double p = x.hi * b;
+  const double e = std::fma(x.hi, b, -p) + x.lo * b;
+  Dd s = TwoSum(acc.hi, p);
+  s.lo += acc.lo + e;
+  acc = QuickTwoSum(s.hi, s.lo);
+}
+inline void AddProduct(Dd& acc, double a, double b) {
+  AddProduct(acc, Dd{a, 0.0}, b);
+}
+
+inline void AddProduct(Dd& acc, const Dd& x, const Dd& y) {
+  AddProduct(acc, x, y.hi);
+  AddProduct(acc, Dd{x.hi, 0.0}, y.lo);
+}
+
+struct ExtendedScratch {
+  std::vector<Dd> BtP, K;  // m x n, column-major
+  Eigen::MatrixXd rhs;     // m x n
+};
+
+// Res(P) = A'P + PA - (B'P)' K + Q, K = R^-1 B'P, summed in double-double from the double data,
+// rounded into ws.nn3; returns ||Res||_F over the denominator of CareRelativeResidual. K is the
+// double solve with R's Cholesky factor plus one correction from its double-double residual
+// B'P - R K (iterative refinement of the linear solve).
+double ExtendedResidualInto(const ConstMat& A, const ConstMat& B, const ConstMat& Q,
+                            const ConstMat& R, CareWorkspace& ws, ExtendedScratch& x) {
+  const Eigen::Index n = A.rows(), m = B.cols();
+  const Eigen::MatrixXd& P = ws.P;
+  const auto at = [m](Eigen::Index i, Eigen::Index j) { return static_cast<size_t>(j * m + i); };
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = 0; i < m; ++i) {
+      Dd acc;
+      for (Eigen::Index k = 0; k < n; ++k) AddProduct(acc, B(k, i), P(k, j));
+      x.BtP[at(i, j)] = acc;
+      x.rhs(i, j) = acc.hi + acc.lo;
+    }
+  const auto L = ws.Rchol.triangularView<Eigen::Lower>();
+  L.solveInPlace(x.rhs);
+  L.adjoint().solveInPlace(x.rhs);
+  const Eigen::MatrixXd K0 = x.rhs;
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = 0; i < m; ++i) {
+      Dd r = x.BtP[at(i, j)];
+      for (Eigen::Index k = 0; k < m; ++k) AddProduct(r, Dd{-R(i, k), 0.0}, K0(k, j));
+      x.rhs(i, j) = r.hi + r.lo;
+    }
+  L.solveInPlace(x.rhs);
+  L.adjoint().solveInPlace(x.rhs);
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = 0; i < m; ++i) x.K[at(i, j)] = TwoSum(K0(i, j), x.rhs(i, j));
+  double atp2 = 0.0, pgp2 = 0.0, res2 = 0.0;
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = 0; i < n; ++i) {
+      Dd atp, pgp, pa;
+      for (Eigen::Index k = 0; k < n; ++k) {
+        AddProduct(atp, A(k, i), P(k, j));
+        AddProduct(pa, A(k, j), P(k, i));  // (PA)(i, j) = (A'P)(j, i)
+      }
+      for (Eigen::Index k = 0; k < m; ++k) AddProduct(pgp, x.BtP[at(k, i)], x.K[at(k, j)]);
+      Dd res = atp;
+      AddProduct(res, pa, 1.0);
+      AddProduct(res, pgp, -1.0);
+      AddProduct(res, Q(i, j), 1.0);
+      ws.nn3(i, j) = res.hi + res.lo;
+      atp2 += atp.hi * atp.hi;
+      pgp2 += pgp.hi * pgp.hi;
+      res2 += ws.nn3(i, j) * ws.nn3(i, j);
+    }
+  const double denom = 2.0 * std::sqrt(atp2) + std::sqrt(pgp2) + Q.norm();
+  return denom > 0.0 ? std::sqrt(res2) / denom : std::sqrt(res2);
+}
+
+}  // namespace
+
+double RefineInExtendedPrecision(const ConstMat& A, const ConstMat& B, const ConstMat& Q,
+                                 const ConstMat& R, const CareOptions& options, CareWorkspace& ws,
+                                 CareSummary& summary) {
+  const size_t mn = static_cast<size_t>(B.rows() * B.cols());
+  ExtendedScratch scratch{std::vector<Dd>(mn), std::vector<Dd>(mn),
+                          Eigen::MatrixXd(B.cols(), B.rows())};
+  double extended = ExtendedResidualInto(A, B, Q, R, ws, scratch);
+  for (int i = 0; i < options.max_adaptive_refinement_steps; ++i) {
+    ws.nn4 = ws.P;
+    if (!NewtonKleinmanStep(A, B, ws)) {
+      ws.P = ws.nn4;
+      break;
+    }
+    ws.K.noalias() = ws.Rinv_Bt * ws.P;
+    const double refined = ExtendedResidualInto(A, B, Q, R, ws, scratch);
+    if (!(refined < extended)) {
+      ws.P = ws.nn4;
+      break;
+    }
+    extended = refined;
+    ++summary.refinement_steps_done;
+    if ((ws.P - ws.nn4).norm() <= 4 * std::numeric_limits<double>::epsilon() * ws.P.norm()) break;
+  }
+  // The residual and K of the P kept (a rejected step's were computed last), K from its refined
+  // solve rather than the rounded R^-1 B'.
+  extended = ExtendedResidualInto(A, B, Q, R, ws, scratch);
+  for (Eigen::Index j = 0; j < ws.K.cols(); ++j)
+    for (Eigen::Index i = 0; i < ws.K.rows(); ++i) {
+      const Dd& k = scratch.K[static_cast<size_t>(j * ws.K.rows() + i)];
+      ws.K(i, j) = k.hi + k.lo;
+    }
+  return extended;
 }
 
 }  // namespace nfoc::internal
