@@ -34,7 +34,7 @@ inline void CheckUsableParts(const CareSummary& s, const Eigen::MatrixXd* P,
   const bool finite = (!P || P->allFinite()) && K.allFinite();
   if (s.within_double_range && !finite) Fail("non-finite P or K inside double's range", s);
   if (P && finite && !s.within_double_range) Fail("within_double_range disagrees with P and K", s);
-  if (!finite && s.method != CareMethod::kMultiprecision)
+  if (!finite && s.origin != CareOrigin::kMultiprecision)
     Fail("success with non-finite P or K outside the multiprecision path", s);
   if (!(s.relative_residual >= 0.0 && s.relative_residual <= residual_tolerance))
     Fail("success with a residual outside [0, tolerance]", s);
@@ -42,7 +42,7 @@ inline void CheckUsableParts(const CareSummary& s, const Eigen::MatrixXd* P,
   // controller update certifies the closed loop by a Lyapunov function instead and leaves them
   // NaN, so only those are held to them.
   const bool reference =
-      s.method == CareMethod::kHamiltonianSchur || s.method == CareMethod::kSlicotSb02od;
+      s.origin == CareOrigin::kHamiltonianSchur || s.origin == CareOrigin::kSlicotSb02od;
   if (reference && !(s.spectral_abscissa < 0.0)) Fail("success without a Hurwitz closed loop", s);
   if (reference && !s.closed_loop_eigenvalues.allFinite())
     Fail("success with non-finite eigenvalues", s);
