@@ -73,10 +73,6 @@ TwrScenario ScenarioOptions::Build() const {
   s.qc = ParseQcReading(qc);
   s.sdc = ParseTwrSdc(sdc, "--sdc");
   s.q_schedule = ParseTwrQSchedule(q_schedule, "--q-schedule");
-  if (s.controller != ControllerKind::kNfoc && !s.sdc.IsPaper())
-    throw InputError("--sdc", "applies to the NFOC controller only");
-  if (s.controller != ControllerKind::kNfoc && !s.q_schedule.IsConstant())
-    throw InputError("--q-schedule", "applies to the NFOC controller only");
   if (uncertain && (!plant_params.empty() || !plant_config.empty()))
     throw InputError("--uncertain", "give either --uncertain or --plant-params/--plant-config");
   if (uncertain) s.plant = UncertainSpec(s.design);
@@ -91,7 +87,8 @@ TwrScenario ScenarioOptions::Build() const {
   if (s.precision.mode == PrecisionMode::kAuto) {
     if (std::string why; !s.precision.IsValid(&why)) throw InputError("--max-precision", why);
   }
-  s.Validate();
+  // The scenario refuses an SDC or Q(x) on LOC; the user changes the flag.
+  AsFlag("sdc", "--sdc", [&] { AsFlag("q-schedule", "--q-schedule", [&] { s.Validate(); }); });
   return s;
 }
 
