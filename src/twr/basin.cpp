@@ -160,6 +160,15 @@ std::string BasinGridDat(const BasinMap& map) {
   return grid;
 }
 
+std::string BasinColourScale(const BasinOptions& o) {
+  const double tmax = o.run.sim.duration;
+  return fmt::format(
+      "set cblabel 'time to settle within {:g} deg [s] (grey: not stabilised)'\n"
+      "set cbrange [-1:{}]\n"
+      "set palette defined (-1 '#bbbbbb', -0.001 '#bbbbbb', 0 '#0d0887', {} '#f0f921')\n",
+      o.run.criterion.final_pitch_deg, tmax, tmax);
+}
+
 std::string WriteBasin(const BasinMap& map, const std::string& dir) {
   std::error_code ec;
   fs::create_directories(dir, ec);
@@ -180,15 +189,12 @@ std::string WriteBasin(const BasinMap& map, const std::string& dir) {
       "set title {} noenhanced\n"
       "set xlabel 'initial pitch x3 [deg]'\nset ylabel 'initial pitch rate x4 [deg/s]'\n"
       "set xrange [{}:{}]\nset yrange [{}:{}]\n"
-      "set cblabel 'time to settle within {:g} deg [s] (grey: not stabilised)'\n"
-      "set cbrange [-1:{}]\n"
-      "set palette defined (-1 '#bbbbbb', -0.001 '#bbbbbb', 0 '#0d0887', {} '#f0f921')\n"
-      "{}plot 'basin_grid.dat' using 1:2:3 with image notitle\n",
+      "{}{}plot 'basin_grid.dat' using 1:2:3 with image notitle\n",
       GnuplotQuote(fmt::format("region of attraction: {}, dt {:g} s, {:g} s runs, {} of {} stable",
                                o.scenario.Describe(), o.run.sim.dt, tmax, map.StableCount(),
                                map.size())),
       o.pitch_deg.lo, o.pitch_deg.hi, o.pitch_rate_deg_s.lo, o.pitch_rate_deg_s.hi,
-      o.run.criterion.final_pitch_deg, tmax, tmax, marks);
+      BasinColourScale(o), marks);
   const GnuplotResult g = RenderGnuplot(body, (fs::path(dir) / "basin").string());
   return g.ok() ? std::string() : g.message;
 }

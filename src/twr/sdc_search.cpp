@@ -249,7 +249,6 @@ std::string WriteSdcSearch(const SdcSearch& s, const std::string& dir) {
     WriteFileAtomically((d / "sdc_basin_best.dat").string(), BasinGridDat(*s.best_basin), "out");
     const SdcSearchRow& row = s.rows[*s.basin_row];
     const BasinOptions& o = s.paper_basin->options;
-    const double tmax = o.run.sim.duration;
     std::string panels;
     for (const auto& [file, map, c] :
          {std::tuple{"sdc_basin_paper.dat", &*s.paper_basin, &row.paper},
@@ -261,16 +260,13 @@ std::string WriteSdcSearch(const SdcSearch& s, const std::string& dir) {
     const std::string basins = fmt::format(
         "set multiplot layout 1,2 title {} noenhanced\n"
         "set xlabel 'initial pitch x3 [deg]'\nset ylabel 'initial pitch rate x4 [deg/s]'\n"
-        "set xrange [{}:{}]\nset yrange [{}:{}]\nset cbrange [-1:{}]\n"
-        "set cblabel 'settle time [s] (grey: not stabilised)'\n"
-        "set palette defined (-1 '#bbbbbb', -0.001 '#bbbbbb', 0 '#0d0887', {} '#f0f921')\n"
-        "{}unset multiplot\n",
+        "set xrange [{}:{}]\nset yrange [{}:{}]\n{}{}unset multiplot\n",
         GnuplotQuote(fmt::format(
             "region of attraction, NFOC {}: the paper's SDC and the best found",
             row.lambda_V ? fmt::format("at {:g} V (Q_c {})", *row.lambda_V, ToString(s.options.qc))
                          : std::string("without a voltage limit"))),
-        o.pitch_deg.lo, o.pitch_deg.hi, o.pitch_rate_deg_s.lo, o.pitch_rate_deg_s.hi, tmax, tmax,
-        panels);
+        o.pitch_deg.lo, o.pitch_deg.hi, o.pitch_rate_deg_s.lo, o.pitch_rate_deg_s.hi,
+        BasinColourScale(o), panels);
     if (const GnuplotResult g =
             RenderGnuplot(basins, (d / "sdc_basins").string(), {.width = 1400, .height = 560});
         !g.ok())

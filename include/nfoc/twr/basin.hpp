@@ -83,6 +83,10 @@ std::optional<double> PaperRangeDeg(const TwrScenario& scenario);
 /// line between pitch-rate rows; the value is the settle time of a stable run, -1 otherwise.
 std::string BasinGridDat(const BasinMap& map);
 
+/// gnuplot's colour scale for BasinGridDat: settle time from 0 to the run's duration, grey for a
+/// cell not stabilised.
+std::string BasinColourScale(const BasinOptions& options);
+
 /// Writes basin.csv, basin_grid.dat and the figure basin.png / basin.svg into @p dir. Returns
 /// the figure's problem, if any (the data is written regardless).
 /// @throws InputError("out", ...) when the directory cannot be created or written.
