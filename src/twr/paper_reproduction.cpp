@@ -473,7 +473,8 @@ void MeasureSdcFamilies(ReproduceReport& rep, const ReproduceOptions& o,
       "(balance gain B, wheel gain W) in {{{}}} (`--q-schedule B,W`: q33, q44 times 1 + B x3^2, "
       "q11, q22, q55 times 1 + W x3^2). Ranges: `nfoc range --sdc ... --q-schedule ...` at dt "
       "{:g} s, resolution {:g} deg, scan every {:g} deg to {:g} deg; under a limit Q_c's {} "
-      "reading (the printed one winds x6 up and costs 20-300 times as much per range). Gap closed "
+      "reading (the printed one winds x6 up and costs 19-87 times as much per range, BENCHMARKS.md "
+      "section 2). Gap closed "
       "= (best - paper's) / (bound - paper's); against a bound that is only a lower estimate "
       "(unlimited: every pitch to the search's end recoverable) it is an upper estimate. This "
       "section took {:.0f} s.",

@@ -26,8 +26,8 @@ struct SdcSearchOptions {
   std::vector<TwrQSchedule> q_schedules = {
       {-0.18, 0.0}, {10.0, 0.0}, {100.0, 0.0}, {0.0, -0.18}, {0.0, 10.0}};
   /// Q_c's reading under a limit. The energy reading by default: the printed one winds x6 up
-  /// (issue 15) and costs 20-300 times as much per range, which a search of many candidates
-  /// cannot afford; nfoc range --qc printed --sdc ... runs any single candidate under it.
+  /// (issue 15) into multiprecision updates, which a search of many candidates cannot afford
+  /// (BENCHMARKS.md has the cost); nfoc range --qc printed --sdc ... runs any single candidate.
   QcReading qc = QcReading::kEnergy;
   double range_resolution_deg = 0.1;
   double range_scan_step_deg = 2.5;
