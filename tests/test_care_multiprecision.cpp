@@ -258,7 +258,7 @@ TEST(SaturatedNfoc, FollowsTheWindupAndComesOutStableAtTwoPrecisions) {
   const TwrRunResult low = Saturated60(PrecisionOptions{});
   ASSERT_TRUE(low.stable) << low.verdict;
   ASSERT_TRUE(low.metrics.peak_abs_x6.has_value());
-  EXPECT_GT(*low.metrics.peak_abs_x6, 1e20) << "the run should pass through the windup";
+  EXPECT_GT(low.metrics.peak_abs_x6->Log10Abs(), 20.0) << "the run should pass through the windup";
   ASSERT_TRUE(low.precision.has_value());
   EXPECT_GT(low.precision->multiprecision_updates(), 100);
   EXPECT_GT(low.precision->max_bits, 53);
@@ -299,7 +299,8 @@ TEST(SaturatedNfoc, NearAxisPolesMiscountedByTheSignFunctionDoNotStopTheRun) {
   const TwrRunResult r = e->Run(o);
   EXPECT_EQ(r.sim.status, RunStatus::kCompleted) << r.verdict;
   ASSERT_TRUE(r.metrics.peak_abs_x6.has_value());
-  EXPECT_GT(*r.metrics.peak_abs_x6, 1e100) << "past the state where the miscount happened";
+  EXPECT_GT(r.metrics.peak_abs_x6->Log10Abs(), 100.0)
+      << "past the state where the miscount happened";
 }
 
 TEST(SaturatedNfoc, APrecisionThatCannotCertifyStopsTheRunNamingTheState) {

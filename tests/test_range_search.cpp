@@ -57,7 +57,7 @@ TEST(RangeSearch, TheResultTotalsItsProbesNumerics) {
       n.precision->multiprecision = {{128, 1}};
       n.precision->max_bits = 128;
     }
-    n.peak_abs_x6 = pitch;
+    n.peak_abs_x6 = ScaledValue{pitch, 0};
     return RangeProbe{pitch, pitch < 52.3, "", n};
   };
   const RangeResult r = FindStabilisationLimit(probe, RangeSearchOptions{});
@@ -72,7 +72,8 @@ TEST(RangeSearch, TheResultTotalsItsProbesNumerics) {
   ASSERT_EQ(r.numerics.precision->multiprecision.size(), 1u);
   EXPECT_EQ(r.numerics.precision->multiprecision[0].second, above);
   EXPECT_EQ(r.numerics.precision->max_bits, 128);
-  EXPECT_EQ(r.numerics.peak_abs_x6, highest);
+  ASSERT_TRUE(r.numerics.peak_abs_x6);
+  EXPECT_EQ(r.numerics.peak_abs_x6->ToDouble(), highest);
 }
 
 TEST(RangeSearch, SameAnswerWithOneOrTwoThreadsAndWithAHint) {

@@ -138,7 +138,10 @@ Command AddSimulate(CLI::App& app) {
       j["theta_settling_time_s"] = NumberOrNull(mt.theta_settling_time_s);
       j["settling_band"] = "2 % of each signal's peak excursion (psi, theta - r)";
       j["final_state"] = ToJson(mt.final_state);
-      if (mt.peak_abs_x6) j["peak_abs_x6"] = *mt.peak_abs_x6;
+      if (mt.peak_abs_x6) {
+        j["peak_abs_x6"] = NumberOrNull(mt.peak_abs_x6->ToDouble());
+        j["log10_peak_abs_x6"] = mt.peak_abs_x6->Log10Abs();
+      }
       if (r.precision) j["precision"] = PrecisionCountsJson(*r.precision);
       std::cout << j.dump(2) << "\n";
     } else {
@@ -170,7 +173,7 @@ Command AddSimulate(CLI::App& app) {
           r.verdict, fixed(mt.peak_voltage_V, 2), fixed(mt.peak_pitch_rate_deg_s, 1),
           fixed(mt.peak_pitch_deg, 2), opt(mt.pitch_settling_time_s), opt(mt.theta_settling_time_s),
           fixed(mt.final_state(0), 4), sci(mt.final_state(2)));
-      if (mt.peak_abs_x6) std::cout << fmt::format("  peak |x6| = {}\n", sci(*mt.peak_abs_x6));
+      if (mt.peak_abs_x6) std::cout << fmt::format("  peak |x6| = {}\n", mt.peak_abs_x6->Format(3));
       if (sensed) {
         const SensorLoopOptions& loop = sensed->options();
         std::cout << fmt::format("  sensors {}{}, estimator {}, seed {}\n", ToString(loop.sensors),

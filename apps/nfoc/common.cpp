@@ -124,15 +124,17 @@ std::string DescribePrecision(const PrecisionCounts& c) {
 std::string DescribeNumerics(const RunNumerics& n) {
   std::string out = n.precision ? DescribePrecision(*n.precision) : "";
   if (n.peak_abs_x6)
-    out += fmt::format("{}peak |x6| = {:.3e} V", out.empty() ? "" : "; ", *n.peak_abs_x6);
+    out += fmt::format("{}peak |x6| = {} V", out.empty() ? "" : "; ", n.peak_abs_x6->Format(3));
   return out;
 }
 
-// [has counts, double updates, max bits, has x6, peak x6, pairs, (bits, count) * pairs]: every
-// count is below 2^53, so doubles carry them exactly.
+// [has counts, double updates, max bits, has x6, peak x6's mantissa, pairs, its exponent,
+// (bits, count) * pairs]: every count is below 2^53, so doubles carry them exactly.
 std::vector<double> PackNumerics(const RunNumerics& n) {
-  std::vector<double> w = {n.precision ? 1.0 : 0.0,     0.0, 0.0, n.peak_abs_x6 ? 1.0 : 0.0,
-                           n.peak_abs_x6.value_or(0.0), 0.0};
+  const ScaledValue x6 = n.peak_abs_x6.value_or(ScaledValue{});
+  std::vector<double> w = {n.precision ? 1.0 : 0.0,         0.0,         0.0,
+                           n.peak_abs_x6 ? 1.0 : 0.0,       x6.mantissa, 0.0,
+                           static_cast<double>(x6.exponent)};
   if (n.precision) {
     w[1] = static_cast<double>(n.precision->double_updates);
     w[2] = n.precision->max_bits;
@@ -146,17 +148,17 @@ std::vector<double> PackNumerics(const RunNumerics& n) {
 }
 
 RunNumerics UnpackNumerics(const std::vector<double>& w) {
-  if (w.size() < 6 || w.size() != 6 + 2 * static_cast<std::size_t>(w[5]))
+  if (w.size() < 7 || w.size() != 7 + 2 * static_cast<std::size_t>(w[5]))
     throw std::runtime_error(fmt::format("a run summary of {} words is malformed", w.size()));
   RunNumerics n;
   if (w[0] != 0.0) {
     PrecisionCounts& c = n.precision.emplace();
     c.double_updates = static_cast<long>(w[1]);
     c.max_bits = static_cast<int>(w[2]);
-    for (std::size_t i = 6; i < w.size(); i += 2)
+    for (std::size_t i = 7; i < w.size(); i += 2)
       c.multiprecision.emplace_back(static_cast<int>(w[i]), static_cast<long>(w[i + 1]));
   }
-  if (w[3] != 0.0) n.peak_abs_x6 = w[4];
+  if (w[3] != 0.0) n.peak_abs_x6 = ScaledValue{w[4], static_cast<int>(w[6])};
   return n;
 }
 

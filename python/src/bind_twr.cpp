@@ -72,7 +72,12 @@ py::dict MetricsDict(const TwrMetrics& m) {
   d["theta_settling_time_s"] = opt(m.theta_settling_time_s);
   d["settling_time_s"] = opt(m.settling_time_s);
   d["final_state"] = py::cast(m.final_state);
-  d["peak_abs_x6"] = opt(m.peak_abs_x6);
+  if (m.peak_abs_x6) {
+    d["peak_abs_x6"] = m.peak_abs_x6->ToDouble();  // inf past double's range
+    d["log10_peak_abs_x6"] = m.peak_abs_x6->Log10Abs();
+  } else {
+    d["peak_abs_x6"] = py::none();
+  }
   return d;
 }
 

@@ -13,6 +13,7 @@
 #include "../riccati/care_internal.hpp"
 #include "../riccati/lapack.hpp"
 #include "nfoc/error.hpp"
+#include "nfoc/model/scaled_value.hpp"
 #include "nfoc/riccati/care_fixed.hpp"
 
 namespace nfoc {
@@ -420,7 +421,8 @@ constexpr int kTryLowerAfter = 16;  // certified updates in a row before a lower
 // Double failed with summary_ saying why. Solves at the working precision the options choose,
 // raising it (kAuto) until the certificate holds or the cap is reached; after a run of updates
 // at one precision the next one tries a lower one first, since the windup's needs fall again.
-void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double_start) {
+void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double_start,
+                                          int exponent) {
   const std::string double_failure = summary_.BriefReport();
   if (!mp_) mp_ = std::make_unique<MultiprecisionCareSolver>(A_.rows(), B_.cols());
   // Coming from double, its last P is the nearest start; after a multiprecision update the
@@ -433,7 +435,11 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
   mo.bits = held;
   if (!fixed && mp_streak_ >= kTryLowerAfter && held > precision_.start_bits)
     mo.bits = std::max(precision_.start_bits, RoundUpTo64(held * 4 / 5));
-  const MultiprecisionCareSummary* s = &mp_->Solve(A_, B_, Q_, R_, mo);
+  const Eigen::Index ext = plant_.extended_state();
+  q_exp_.setZero(A_.rows());
+  if (exponent != 0)
+    for (Eigen::Index i = 0; i < q_exp_.size(); ++i) q_exp_(i) = i == ext ? 0 : -exponent;
+  const MultiprecisionCareSummary* s = &mp_->Solve(A_, B_, Q_, R_, mo, q_exp_);
   // An eigenvalue on the imaginary axis at two precisions in a row is the problem's, not the
   // arithmetic's (B = 0, an unstabilisable mode): raising further would only cost time. Unless
   // a warm start came within the tolerance: the sign function then miscounted eigenvalues
@@ -451,7 +457,7 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
     mo.bits = mo.bits < held ? held
                              : std::min(precision_.max_bits,
                                         RoundUpTo64(std::max(mo.bits + 64, mo.bits * 5 / 4)));
-    s = &mp_->Solve(A_, B_, Q_, R_, mo);
+    s = &mp_->Solve(A_, B_, Q_, R_, mo, q_exp_);
     on_axis = axis_verdict(*s) ? on_axis + 1 : 0;
   }
   if (!s->IsUsable() && on_axis >= 2) {  // double's verdict stands, with what was tried
@@ -463,7 +469,9 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
   if (!s->IsUsable()) {
     std::string state;
     for (Eigen::Index i = 0; i < x.size(); ++i)
-      state += fmt::format("{}{} = {:.6g}", i ? ", " : "", plant_.StateName(i), x(i));
+      state += fmt::format("{}{} = {}", i ? ", " : "", plant_.StateName(i),
+                           i == ext && exponent != 0 ? ScaledValue{x(i), exponent}.Format(5)
+                                                     : fmt::format("{:.6g}", x(i)));
     summary_.status = CareStatus::kPrecisionExhausted;
     summary_.message =
         fmt::format("at {}: no certified solution in double ({}) nor at {} bits ({}): {}", state,
@@ -525,6 +533,49 @@ void NfocController::Reset() {
   mp_streak_ = 0;
   double_updates_ = 0;
   mp_counts_.clear();
+}
+
+bool NfocController::follows_scaled_state() const {
+  return plant_.extended_state() >= 0 && precision_.mode != PrecisionMode::kDouble;
+}
+
+bool NfocController::ComputeScaled(const ConstVecRef& s, int exponent, VecRef u) {
+  if (exponent == 0) return Compute(s, u);
+  const Eigen::Index ext = plant_.extended_state();
+  if (!follows_scaled_state())
+    throw InputError("exponent", "this controller does not follow a scaled state");
+  plant_.FactoriseScaled(s, exponent, A_, B_);
+  if (schedule_) {
+    x_schedule_ = s;
+    x_schedule_(ext) = std::copysign(std::numeric_limits<double>::max(), s(ext));
+    schedule_(x_schedule_, Q_, R_);
+    weights_symmetric_ = internal::IsSymmetric(Q_) && internal::IsSymmetric(R_);
+  }
+  summary_certified_ = false;
+  if (!(Q_(ext, ext) > 0.0)) {
+    summary_.status = CareStatus::kInaccurate;
+    summary_.message = fmt::format(
+        "{} = {} is past double's range, where the weight schedule gives it no weight (Q_c's "
+        "energy reading): its scaled Riccati equation cannot be formed",
+        plant_.StateName(ext), ScaledValue{s(ext), exponent}.Format(5));
+    summary_.precision_bits = 0;
+    summary_.within_double_range = false;
+    mp_active_ = false;
+    have_previous_P_ = false;
+    return false;
+  }
+  // The double-precision path cannot hold D_q Q D_q: straight to MPFR, whose own last solution
+  // is the warm start (every update past double's range comes after one in MPFR).
+  summary_ = CareSummary{};
+  summary_.status = CareStatus::kInaccurate;
+  summary_.message = "double cannot hold the scaled weights D_q Q D_q";
+  MultiprecisionUpdate(s, false, exponent);
+  summary_.within_double_range = false;
+  // ws_.P is in the scaled coordinates now: no double-precision warm start from it.
+  have_previous_P_ = false;
+  if (!summary_.IsUsable()) return false;
+  mp_->ApplyGain(s, u);
+  return true;
 }
 
 bool NfocController::Compute(const ConstVecRef& x, VecRef u) {

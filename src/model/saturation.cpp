@@ -44,13 +44,43 @@ SaturationAugmentedPlant::SaturationAugmentedPlant(const SdcPlant& base, double 
 }
 
 void SaturationAugmentedPlant::Factorise(const ConstVecRef& x, MatRef A, MatRef B) const {
+  FactoriseWith(x, sat_.PhiOverS(x(n_)), A, B);
+}
+
+double SaturationAugmentedPlant::PhiScaled(double s, int exponent) const {
+  // s 2^E overflows to +-inf past double's range, where phi is +-lambda all the same.
+  return sat_.Phi(exponent == 0 ? s : std::ldexp(s, exponent));
+}
+
+void SaturationAugmentedPlant::FactoriseScaled(const ConstVecRef& s, int exponent, MatRef A,
+                                               MatRef B) const {
+  if (exponent == 0) return Factorise(s, A, B);
+  // D^-1 A D multiplies x6's column by 2^E: phi(x6) / x6 2^E = phi(x6) / s (s != 0: |x6| is
+  // past 2^E / 2^64 whenever E > 0). B_s = 2^E D^-1 B leaves B = e6 as it is.
+  FactoriseWith(s, PhiScaled(s(n_), exponent) / s(n_), A, B);
+}
+
+void SaturationAugmentedPlant::DynamicsScaled(const ConstVecRef& s, int exponent,
+                                              const ConstVecRef& w, VecRef sdot) const {
+  if (exponent == 0) return Dynamics(s, w, sdot);
+  u_ = PhiScaled(s(n_), exponent) * direction_;
+  base_.Dynamics(s.head(n_), u_, sdot.head(n_));
+  sdot(n_) = w(0);  // (x6 / 2^E)' = w / 2^E = w_s
+}
+
+void SaturationAugmentedPlant::PhysicalInputScaled(const ConstVecRef& s, int exponent,
+                                                   const ConstVecRef& /*w*/, VecRef v) const {
+  v = PhiScaled(s(n_), exponent) * direction_;
+}
+
+void SaturationAugmentedPlant::FactoriseWith(const ConstVecRef& x, double scale, MatRef A,
+                                             MatRef B) const {
   // The base A straight into its block (no copy); then only what the assignments below leave is
   // zeroed: x6's row of A and the base states' rows of B. Plain loops: Eigen's block
   // assignments on these runtime sizes cost more than the robot's A(x) itself, for a dozen
   // entries (BENCHMARKS.md's history in git). The column is summed in the product's order,
   // then scaled.
   base_.Factorise(x.head(n_), A.topLeftCorner(n_, n_), Bb_);
-  const double scale = sat_.PhiOverS(x(n_));
   for (Eigen::Index j = 0; j <= n_; ++j) A(n_, j) = 0.0;
   for (Eigen::Index i = 0; i < n_; ++i) {
     double column = Bb_(i, 0) * direction_(0);

@@ -229,13 +229,15 @@ bool CertifyPositiveDefinite(const Mat& M, Mat& W, Scalars& s) {
 
 class MultiprecisionCareSolver::Impl {
  public:
-  Impl(Index n, Index m) : n_(n), m_(m), N_(n * (n + 1) / 2), s_(8) {}
+  Impl(Index n, Index m)
+      : n_(n), m_(m), N_(n * (n + 1) / 2), q_exp_(Eigen::VectorXi::Zero(n)), s_(8) {}
 
   const MultiprecisionCareSummary& Solve(const Eigen::Ref<const Eigen::MatrixXd>& A,
                                          const Eigen::Ref<const Eigen::MatrixXd>& B,
                                          const Eigen::Ref<const Eigen::MatrixXd>& Q,
                                          const Eigen::Ref<const Eigen::MatrixXd>& R,
-                                         const MultiprecisionCareOptions& o) {
+                                         const MultiprecisionCareOptions& o,
+                                         const Eigen::Ref<const Eigen::VectorXi>& q_exp) {
     MultiprecisionCareSummary& sum = summary_;
     sum = MultiprecisionCareSummary{};
     sum.bits = o.bits;
@@ -250,6 +252,11 @@ class MultiprecisionCareSolver::Impl {
     Load(Q_, Q);
     for (Index j = 0; j < n_; ++j)  // Q's upper triangle, mirrored: Q exactly symmetric
       for (Index i = j + 1; i < n_; ++i) mpfr_set(Q_(i, j), Q_(j, i), kRnd);
+    Rescale(q_exp);
+    for (Index j = 0; j < n_; ++j)
+      for (Index i = 0; i < n_; ++i)
+        if (const long e = static_cast<long>(q_exp(i)) + q_exp(j); e != 0)
+          mpfr_mul_2si(Q_(i, j), Q_(i, j), e, kRnd);
     if (!FormFactor(B, R)) {
       sum.status = CareStatus::kRNotPositiveDefinite;
       sum.message = "R is not symmetric positive definite in the working precision";
@@ -300,9 +307,13 @@ class MultiprecisionCareSolver::Impl {
       for (Index i = 0; i < n_; ++i) mpfr_set_d(Pwarm_(i, j), 0.5 * (P(i, j) + P(j, i)), kRnd);
     have_warm_ = true;
     have_previous_warm_ = false;
+    q_exp_.setZero();
   }
 
-  void Reset() { have_warm_ = have_previous_warm_ = false; }
+  void Reset() {
+    have_warm_ = have_previous_warm_ = false;
+    q_exp_.setZero();
+  }
   bool has_warm_start() const { return have_warm_; }
   const Eigen::MatrixXd& P() const { return P_d_; }
   const Eigen::MatrixXd& K() const { return K_d_; }
@@ -713,6 +724,20 @@ class MultiprecisionCareSolver::Impl {
     }
   }
 
+  // The warm starts from the last exponents' coordinates into q_exp's: P_ij 2^(d_i + d_j).
+  void Rescale(const Eigen::Ref<const Eigen::VectorXi>& q_exp) {
+    if (q_exp == q_exp_) return;
+    const Eigen::VectorXi d = q_exp - q_exp_;
+    q_exp_ = q_exp;
+    for (Mat* P : {&Pwarm_, &Pprev_}) {
+      if (P == &Pwarm_ ? !have_warm_ : !have_previous_warm_) continue;
+      for (Index j = 0; j < n_; ++j)
+        for (Index i = 0; i < n_; ++i)
+          if (const long e = static_cast<long>(d(i)) + d(j); e != 0)
+            mpfr_mul_2si((*P)(i, j), (*P)(i, j), e, kRnd);
+    }
+  }
+
   // Pt_ from the last two solutions, entry by entry: P1 (P1 / P0) where both have one sign and
   // the ratio is within [1/16, 16] (a geometric trend), else P1.
   void Predict() {
@@ -751,6 +776,8 @@ class MultiprecisionCareSolver::Impl {
   }
 
   Index n_, m_, N_;
+  Eigen::VectorXi
+      q_exp_;  // the weights' exponents of the last solve (the warm starts' coordinates)
   Mat A_, Q_, Bm_, F_, T_, Rm_, Pt_, PF_, AtP_, PGP_, Res_, Ac_, M_, W_, L_, rhs_;
   Mat Z_, Zi_, Zlu_, Lhs_, Rhs_;
   Mat Pwarm_, Pprev_, K_;  // the last two certified solutions, newest first
@@ -784,7 +811,29 @@ const MultiprecisionCareSummary& MultiprecisionCareSolver::Solve(
   internal::RequireSize("B", B, n, m);
   internal::RequireSize("Q", Q, n, n);
   internal::RequireSize("R", R, m, m);
-  return impl_->Solve(A, B, Q, R, options);
+  return impl_->Solve(A, B, Q, R, options, Eigen::VectorXi::Zero(n));
+}
+
+const MultiprecisionCareSummary& MultiprecisionCareSolver::Solve(
+    const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
+    const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
+    const MultiprecisionCareOptions& options,
+    const Eigen::Ref<const Eigen::VectorXi>& q_exponents) {
+  options.Validate();
+  const Index n = impl_->n_, m = impl_->m_;
+  internal::RequireSize("A", A, n, n);
+  internal::RequireSize("B", B, n, m);
+  internal::RequireSize("Q", Q, n, n);
+  internal::RequireSize("R", R, m, m);
+  if (q_exponents.size() != n)
+    throw InputError("q_exponents",
+                     fmt::format("has {} entries for {} states", q_exponents.size(), n));
+  constexpr int kMaxExponent = 1 << 24;
+  for (Index i = 0; i < n; ++i)
+    if (std::abs(q_exponents(i)) > kMaxExponent)
+      throw InputError("q_exponents",
+                       fmt::format("entry {} is {}, outside [-2^24, 2^24]", i, q_exponents(i)));
+  return impl_->Solve(A, B, Q, R, options, q_exponents);
 }
 
 void MultiprecisionCareSolver::SetWarmStart(const Eigen::Ref<const Eigen::MatrixXd>& P) {

@@ -9,7 +9,8 @@ void RunNumerics::Add(const RunNumerics& other) {
     if (!precision) precision.emplace();
     precision->Add(*other.precision);
   }
-  if (other.peak_abs_x6) peak_abs_x6 = std::max(peak_abs_x6.value_or(0.0), *other.peak_abs_x6);
+  if (other.peak_abs_x6 && (!peak_abs_x6 || ScaledValue::AbsLess(*peak_abs_x6, *other.peak_abs_x6)))
+    peak_abs_x6 = other.peak_abs_x6;
 }
 
 }  // namespace nfoc

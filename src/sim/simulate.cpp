@@ -131,6 +131,35 @@ void Rk4Step(const SdcPlant& plant, const Eigen::VectorXd& u, double h, Eigen::V
 
 namespace {
 
+// Rk4Step in the scaled coordinates at exponent E (SdcPlant::DynamicsScaled).
+void Rk4StepScaled(const SdcPlant& plant, int exponent, const Eigen::VectorXd& u, double h,
+                   Eigen::VectorXd& x, Eigen::VectorXd& k1, Eigen::VectorXd& k2,
+                   Eigen::VectorXd& k3, Eigen::VectorXd& k4, Eigen::VectorXd& xs) {
+  plant.DynamicsScaled(x, exponent, u, k1);
+  xs = x + 0.5 * h * k1;
+  plant.DynamicsScaled(xs, exponent, u, k2);
+  xs = x + 0.5 * h * k2;
+  plant.DynamicsScaled(xs, exponent, u, k3);
+  xs = x + h * k3;
+  plant.DynamicsScaled(xs, exponent, u, k4);
+  x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+}
+
+// Moves x_i and E by kScaleStep when |x_i| leaves [kScaleDownBelow, kScaleUpAbove] (E > 0 for
+// the lower end): exact, as the scale is a power of two. False when E would pass its maximum.
+bool Rescale(Eigen::VectorXd& x, Eigen::Index i, int& exponent) {
+  const double a = std::abs(x(i));
+  if (a > kScaleUpAbove && std::isfinite(a)) {
+    if (exponent + kScaleStep > kMaxScaleExponent) return false;
+    x(i) = std::ldexp(x(i), -kScaleStep);
+    exponent += kScaleStep;
+  } else if (exponent > 0 && a < kScaleDownBelow) {
+    x(i) = std::ldexp(x(i), kScaleStep);
+    exponent -= kScaleStep;
+  }
+  return true;
+}
+
 // Stops a run: returns false and fills status/reason when x or u is unusable. limits has one
 // entry per state (SimulationOptions::state_limits, or state_limit throughout).
 bool CheckState(const SimulationOptions& options, const Eigen::VectorXd& limits,
@@ -182,7 +211,11 @@ class Recorder {
  public:
   Recorder(const SdcPlant& plant, const SimulationOptions& options, Eigen::Index steps,
            SimulationResult& r)
-      : plant_(plant), dt_(options.dt), full_(options.record == Record::kTrajectory), r_(r) {
+      : plant_(plant),
+        dt_(options.dt),
+        full_(options.record == Record::kTrajectory),
+        ext_(plant.extended_state()),
+        r_(r) {
     const Eigen::Index n = plant.state_dim(), m = plant.input_dim();
     const Eigen::Index mv = plant.physical_input_dim();
     // Written sample by sample, never zeroed first: a zero fill would touch 8 MB twice.
@@ -192,6 +225,8 @@ class Recorder {
       tr.x.resize(n, steps + 1);
       tr.u.resize(m, steps + 1);
       tr.v.resize(mv, steps + 1);
+      tr.extended_state = ext_;
+      if (ext_ >= 0) tr.exponent.resize(steps + 1);
       return;
     }
     SimulationSummary& s = r.summary;
@@ -207,19 +242,35 @@ class Recorder {
     s.last_v.resize(mv);
   }
 
-  void Sample(Eigen::Index k, const Eigen::VectorXd& x, const Eigen::VectorXd& u) {
+  void Sample(Eigen::Index k, const Eigen::VectorXd& x, const Eigen::VectorXd& u,
+              int exponent = 0) {
+    if (ext_ >= 0) {
+      const ScaledValue a{std::abs(x(ext_)), exponent};
+      if (!r_.peak_abs_extended || ScaledValue::AbsLess(*r_.peak_abs_extended, a) ||
+          std::isnan(a.mantissa))
+        r_.peak_abs_extended = a;
+      r_.max_exponent = std::max(r_.max_exponent, exponent);
+    }
     if (full_) {
       Trajectory& tr = r_.trajectory;
       tr.t(k) = static_cast<double>(k) * dt_;
       tr.x.col(k) = x;
       tr.u.col(k) = u;
-      plant_.PhysicalInput(x, u, tr.v.col(k));
+      if (ext_ >= 0) tr.exponent(k) = exponent;
+      if (exponent == 0)
+        plant_.PhysicalInput(x, u, tr.v.col(k));
+      else
+        plant_.PhysicalInputScaled(x, exponent, u, tr.v.col(k));
       return;
     }
     SimulationSummary& s = r_.summary;
     s.last_x = x;
     s.last_u = u;
-    plant_.PhysicalInput(x, u, s.last_v);
+    s.last_exponent = exponent;
+    if (exponent == 0)
+      plant_.PhysicalInput(x, u, s.last_v);
+    else
+      plant_.PhysicalInputScaled(x, exponent, u, s.last_v);
     for (std::size_t j = 0; j < rows_.size(); ++j) {
       const Eigen::Index i = rows_[j];
       const double a = std::abs(x(i));
@@ -255,11 +306,14 @@ class Recorder {
       tr.x.conservativeResize(Eigen::NoChange, last + 1);
       tr.u.conservativeResize(Eigen::NoChange, last + 1);
       tr.v.conservativeResize(Eigen::NoChange, last + 1);
+      if (ext_ >= 0) tr.exponent.conservativeResize(last + 1);
       r_.stop_time = tr.t(last);
       return;
     }
     SimulationSummary& s = r_.summary;
     s.samples = last + 1;
+    // The fold above saw the scaled values; the true peak is the exact one.
+    if (ext_ >= 0 && r_.peak_abs_extended) s.peak_abs_x(ext_) = r_.peak_abs_extended->ToDouble();
     for (SummaryRow& row : s.rows) row.head.conservativeResize(std::min(last + 1, row.head.size()));
     r_.stop_time = static_cast<double>(last) * dt_;  // = Trajectory::t(last)
   }
@@ -268,6 +322,7 @@ class Recorder {
   const SdcPlant& plant_;
   const double dt_;
   const bool full_;
+  const Eigen::Index ext_;
   SimulationResult& r_;
   std::vector<Eigen::Index> rows_;
   std::vector<double> thresholds_;
@@ -457,10 +512,16 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
   if (options.integrator == Integrator::kRk4) {
     const double h = options.dt;
     Eigen::VectorXd k1(n), k2(n), k3(n), k4(n), xs(n), u_before(m);
+    const Eigen::Index ext = plant.extended_state();
+    const bool rescale = ext >= 0 && controller.follows_scaled_state();
+    int e = 0;  // the scaled coordinates' exponent (0: unscaled)
+    auto compute = [&] {
+      return e == 0 ? controller.Compute(x, u) : controller.ComputeScaled(x, e, u);
+    };
     for (k = 0; k < steps; ++k) {
-      if (!controller.Compute(x, u)) {
+      if (!compute()) {
         ControlFailed(controller, r);
-        rec.Sample(k, x, no_u);
+        rec.Sample(k, x, no_u, e);
         rec.Finish(k);
         return r;
       }
@@ -468,14 +529,25 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
       if (!u.allFinite()) {
         r.status = RunStatus::kNonFinite;
         r.reason = "the control became non-finite";
-        rec.Sample(k, x, no_u);
+        rec.Sample(k, x, no_u, e);
         rec.Finish(k);
         return r;
       }
-      rec.Sample(k, x, u);
-      Rk4Step(plant, u, h, x, k1, k2, k3, k4, xs);
+      rec.Sample(k, x, u, e);
+      if (e == 0)
+        Rk4Step(plant, u, h, x, k1, k2, k3, k4, xs);
+      else
+        Rk4StepScaled(plant, e, u, h, x, k1, k2, k3, k4, xs);
+      if (rescale && !Rescale(x, ext, e)) {
+        r.status = RunStatus::kDiverged;
+        r.reason = fmt::format("|{}| passed 2^{}, the end of the range extension",
+                               plant.StateName(ext), kMaxScaleExponent + 960);
+        rec.Sample(k + 1, x, no_u, e);
+        rec.Finish(k + 1);
+        return r;
+      }
       if (!CheckState(options, limits, x, r)) {
-        rec.Sample(k + 1, x, no_u);
+        rec.Sample(k + 1, x, no_u, e);
         rec.Finish(k + 1);
         return r;
       }
@@ -483,10 +555,10 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
     // The last sample repeats the last control unless the law gives a usable one there
     // (Compute may write u before failing, hence the copy).
     u_before = u;
-    if (controller.Compute(x, u) && u.allFinite())
-      rec.Sample(steps, x, u);
+    if (compute() && u.allFinite())
+      rec.Sample(steps, x, u, e);
     else
-      rec.Sample(steps, x, u_before);
+      rec.Sample(steps, x, u_before, e);
     rec.Finish(steps);
     return r;
   }

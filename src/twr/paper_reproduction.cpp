@@ -59,6 +59,12 @@ class PrecisionTrace final : public ControllerWrapper {
     bits.push_back(ok ? inner_.last_summary().precision_bits : 0);
     return ok;
   }
+  bool follows_scaled_state() const override { return inner_.follows_scaled_state(); }
+  bool ComputeScaled(const ConstVecRef& s, int exponent, VecRef u) override {
+    const bool ok = inner_.ComputeScaled(s, exponent, u);
+    bits.push_back(ok ? inner_.last_summary().precision_bits : 0);
+    return ok;
+  }
   void Reset() override {
     inner_.Reset();
     bits.clear();
@@ -72,8 +78,7 @@ std::string WindupCsv(const TwrRunResult& r, const std::vector<int>& bits) {
   std::string out = "# t_s,log10_abs_x6,bits\n";
   const Eigen::Index n = std::min<Eigen::Index>(tr.size(), static_cast<Eigen::Index>(bits.size()));
   for (Eigen::Index k = 0; k < n; ++k)
-    out += fmt::format("{:.5f},{:.4f},{}\n", tr.t(k),
-                       std::log10(std::max(std::abs(tr.x(5, k)), 1e-300)),
+    out += fmt::format("{:.5f},{:.4f},{}\n", tr.t(k), std::max(tr.StateAt(5, k).Log10Abs(), -300.0),
                        bits[static_cast<std::size_t>(k)]);
   return out;
 }

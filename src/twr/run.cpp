@@ -79,6 +79,14 @@ std::optional<double> SettlingTime(const Time& t, const SimulationSummary& s, st
   return t(k + 1);
 }
 
+// The sixth state's peak: Simulate's exact one when the plant declares it extended, else the
+// largest |x6| sampled.
+ScaledValue PeakX6(const SdcPlant& plant, const SimulationResult& sim,
+                   const Eigen::Ref<const Eigen::RowVectorXd>& row) {
+  if (plant.extended_state() == 5 && sim.peak_abs_extended) return *sim.peak_abs_extended;
+  return {row.cwiseAbs().maxCoeff(), 0};
+}
+
 }  // namespace
 
 bool TwrRunOptions::IsValid(std::string* why) const {
@@ -135,7 +143,7 @@ TwrRunResult RunTwr(const SdcPlant& plant, Controller& controller, const TwrRunO
     mt.pitch_settling_time_s = SettlingTime(t, tr.x.row(2).transpose(), completed);
     mt.theta_settling_time_s = SettlingTime(t, tr.x.row(0).transpose(), completed);
     mt.final_state = tr.x.col(tr.size() - 1);
-    if (plant.state_dim() > 5) mt.peak_abs_x6 = tr.x.row(5).cwiseAbs().maxCoeff();
+    if (plant.state_dim() > 5) mt.peak_abs_x6 = PeakX6(plant, result.sim, tr.x.row(5));
   } else {
     // The same quantities from the summary (simulate.hpp says why they are the same bits).
     const SimulationSummary& s = result.sim.summary;
@@ -146,11 +154,18 @@ TwrRunResult RunTwr(const SdcPlant& plant, Controller& controller, const TwrRunO
     mt.pitch_settling_time_s = SettlingTime(t, s, 1, 2, completed);
     mt.theta_settling_time_s = SettlingTime(t, s, 0, 0, completed);
     mt.final_state = s.last_x;
-    if (plant.state_dim() > 5) mt.peak_abs_x6 = s.peak_abs_x(5);
+    if (plant.state_dim() > 5)
+      mt.peak_abs_x6 = PeakX6(plant, result.sim, Eigen::RowVectorXd::Constant(1, s.peak_abs_x(5)));
   }
   if (mt.pitch_settling_time_s && mt.theta_settling_time_s)
     mt.settling_time_s = std::max(*mt.pitch_settling_time_s, *mt.theta_settling_time_s);
   mt.final_state(0) += result.reference_rad;
+  if (plant.extended_state() == 5 && mt.final_state.size() > 5) {
+    const int e = sim.record == Record::kTrajectory
+                      ? result.sim.trajectory.exponent(result.sim.trajectory.size() - 1)
+                      : result.sim.summary.last_exponent;
+    mt.final_state(5) = std::ldexp(mt.final_state(5), e);  // +-inf past double's range
+  }
 
   const double psi_end = std::abs(mt.final_state(2)) * kRadToDeg;
   const double rate_end = std::abs(mt.final_state(3)) * kRadToDeg;

@@ -23,7 +23,11 @@ nlohmann::json PrecisionCountsJson(const PrecisionCounts& c) {
 nlohmann::json RunNumericsJson(const RunNumerics& n) {
   nlohmann::json j = nlohmann::json::object();
   if (n.precision) j["precision"] = PrecisionCountsJson(*n.precision);
-  if (n.peak_abs_x6) j["peak_abs_x6"] = *n.peak_abs_x6;
+  if (n.peak_abs_x6) {
+    // A JSON number past double's range would read back as inf (or fail): null, and the log.
+    j["peak_abs_x6"] = NumberOrNull(n.peak_abs_x6->ToDouble());
+    j["log10_peak_abs_x6"] = n.peak_abs_x6->Log10Abs();
+  }
   return j;
 }
 

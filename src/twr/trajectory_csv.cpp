@@ -20,8 +20,12 @@ std::string TwrTrajectoryCsv(const TwrRunResult& run) {
                    "{:.6f},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g}", tr.t(k),
                    tr.x(0, k) + run.reference_rad, tr.x(1, k), tr.x(2, k), tr.x(3, k), tr.x(4, k),
                    tr.v(0, k), tr.v(1, k));
-    if (augmented)
+    // Past 2^960 the run is in scaled coordinates (Trajectory::exponent): the exact value.
+    if (augmented && (tr.exponent.size() == 0 || tr.exponent(k) == 0))
       fmt::format_to(std::back_inserter(out), ",{:.10g},{:.10g}", tr.x(5, k), tr.u(0, k));
+    else if (augmented)
+      fmt::format_to(std::back_inserter(out), ",{},{}", tr.StateAt(5, k).Format(9),
+                     tr.InputAt(0, k).Format(9));
     out += '\n';
   }
   return out;

@@ -21,6 +21,15 @@ class Controller {
   /// frozen Riccati equation had no usable solution); last_summary() then says why.
   virtual bool Compute(const ConstVecRef& x, VecRef u) = 0;
 
+  /// The range extension (SdcPlant::extended_state): true when ComputeScaled follows the plant
+  /// in its scaled coordinates at every exponent. Simulate rescales a run's state only then.
+  virtual bool follows_scaled_state() const { return false; }
+  /// u_s = 2^-E u(D s) for the scaled state @p s at exponent @p exponent (SdcPlant's
+  /// coordinates); with exponent 0 it is Compute(). Returns false as Compute() does.
+  virtual bool ComputeScaled(const ConstVecRef& s, int exponent, VecRef u) {
+    return exponent == 0 && Compute(s, u);
+  }
+
   /// Forgets whatever one Compute() carries to the next (NFOC's warm start), so the next run
   /// depends on its own inputs only, whatever ran before on this controller. Simulate calls it
   /// first. Wrappers forward it.
@@ -33,7 +42,8 @@ class Controller {
 };
 
 /// A controller around another (measurement noise, sensors, a trace): forwards everything but
-/// Compute(). @p inner must outlive the wrapper.
+/// Compute() and the range extension (a wrapper that changes Compute cannot know what it means
+/// in scaled coordinates; one that does forwards both). @p inner must outlive the wrapper.
 class ControllerWrapper : public Controller {
  public:
   explicit ControllerWrapper(Controller& inner) : inner_(inner) {}

@@ -107,6 +107,15 @@ class NfocController final : public Controller {
   Eigen::Index input_dim() const override { return plant_.input_dim(); }
   std::string name() const override { return "nfoc"; }
   bool Compute(const ConstVecRef& x, VecRef u) override;
+  /// Follows a plant with an extended state through its scaled coordinates, unless the precision
+  /// mode is double (which cannot solve them).
+  bool follows_scaled_state() const override;
+  /// At exponent E > 0 the frozen CARE of the scaled coordinates, A_s, B_s, D_q Q D_q, R, is
+  /// solved in MPFR (double cannot hold D_q Q D_q), the warm start carried across exponent
+  /// changes, and u_s = -K_s s formed in the working precision. The weight schedule sees the
+  /// extended state as +-DBL_MAX, past any saturation limit; a weight on it that vanishes there
+  /// (Q_c's energy reading) cannot be followed and fails the update with that cause.
+  bool ComputeScaled(const ConstVecRef& s, int exponent, VecRef u) override;
   /// The next update solves from scratch (the reference path), as the first one did.
   void Reset() override;
   const Eigen::MatrixXd& gain() const override { return ws_.K; }
@@ -166,7 +175,9 @@ class NfocController final : public Controller {
   bool TryWarmUpdate();
   bool TryFixedSizeUpdate();
   void CertifiedSummary(double residual, int steps);
-  void MultiprecisionUpdate(const ConstVecRef& x, bool have_double_start);
+  void MultiprecisionUpdate(const ConstVecRef& x, bool have_double_start, int exponent = 0);
+  Eigen::VectorXd x_schedule_;  // ComputeScaled's state as the weight schedule sees it
+  Eigen::VectorXi q_exp_;       // the weights' exponents of the scaled coordinates
 };
 
 }  // namespace nfoc

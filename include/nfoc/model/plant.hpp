@@ -45,6 +45,29 @@ class SdcPlant {
     v = u;
   }
 
+  /// Range extension (optional), for a state that may leave double's range (the
+  /// saturation-augmented model's x6, wound up past 1e300 V). A plant returning i >= 0 here is
+  /// also simulated in scaled coordinates s = D^-1 x, u_s = 2^-E u, D = diag(1, .., 2^E at i, ..
+  /// 1), for an exponent E >= 0 the simulator keeps: multiplying by a power of two is exact, so
+  /// the scaled run is the unscaled one without its overflow. The *Scaled forms take s and E:
+  ///   FactoriseScaled: A_s = D^-1 A(x) D and B_s = 2^E D^-1 B(x) (both of ordinary size);
+  ///   DynamicsScaled:  s' = D^-1 f(D s, 2^E u_s);
+  ///   PhysicalInputScaled: the physical input at x = D s under u = 2^E u_s.
+  /// With E = 0 each must equal its unscaled form. A controller's cost x'Qx + u'Ru, divided by
+  /// 2^2E, is s' D_q Q D_q s + u_s' R u_s with D_q = 2^-E D: exponents -E except 0 at i.
+  virtual Eigen::Index extended_state() const { return -1; }
+  virtual void FactoriseScaled(const ConstVecRef& s, int /*exponent*/, MatRef A, MatRef B) const {
+    Factorise(s, A, B);
+  }
+  virtual void DynamicsScaled(const ConstVecRef& s, int /*exponent*/, const ConstVecRef& u,
+                              VecRef sdot) const {
+    Dynamics(s, u, sdot);
+  }
+  virtual void PhysicalInputScaled(const ConstVecRef& s, int /*exponent*/, const ConstVecRef& u,
+                                   VecRef v) const {
+    PhysicalInput(s, u, v);
+  }
+
   /// Short name of state i for tables and CSV headers.
   // append, not "x" + std::string: GCC 12's -O3 -Wrestrict false positive on the latter fails
   // consumers built with -Werror.

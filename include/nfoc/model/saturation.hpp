@@ -37,6 +37,16 @@ class SaturationAugmentedPlant final : public SdcPlant {
   void Dynamics(const ConstVecRef& x, const ConstVecRef& w, VecRef xdot) const override;
   std::string StateName(Eigen::Index i) const override;
 
+  /// x6 may wind up past double's range (printed Q_c): it is the extended state (SdcPlant).
+  /// With E > 0 |x6| exceeds 2^E / 2^64 >> lambda, so phi(x6) = sign(x6) lambda; x6's column
+  /// of A_s is B(x) d phi(x6) / s, and B_s = (0, .., 0, 1).
+  Eigen::Index extended_state() const override { return n_; }
+  void FactoriseScaled(const ConstVecRef& s, int exponent, MatRef A, MatRef B) const override;
+  void DynamicsScaled(const ConstVecRef& s, int exponent, const ConstVecRef& w,
+                      VecRef sdot) const override;
+  void PhysicalInputScaled(const ConstVecRef& s, int exponent, const ConstVecRef& w,
+                           VecRef v) const override;
+
   /// The physical input applied at augmented state x: phi(x6) d (w plays no part).
   Eigen::Index physical_input_dim() const override { return m_; }
   void PhysicalInput(const ConstVecRef& x, const ConstVecRef& w, VecRef v) const override;
@@ -50,6 +60,8 @@ class SaturationAugmentedPlant final : public SdcPlant {
   Eigen::Index n_, m_;
   mutable Eigen::MatrixXd Bb_;  // scratch for the base factorisation's B (A goes into its block)
   mutable Eigen::VectorXd u_;
+  void FactoriseWith(const ConstVecRef& x, double phi_over_slot, MatRef A, MatRef B) const;
+  double PhiScaled(double s, int exponent) const;  // phi(s 2^E)
 };
 
 /// The two readings of Q_c's last entry (reading-notes item 7).

@@ -84,9 +84,23 @@ class MultiprecisionCareSolver {
                                          const Eigen::Ref<const Eigen::MatrixXd>& R,
                                          const MultiprecisionCareOptions& options);
 
+  /// As Solve above for weights beyond double's range: the weights used are D Q D with
+  /// D = diag(2^q_exponents(i)), formed exactly in MPFR. When the exponents differ from the last
+  /// solve's, the warm start is carried over as D' P D' with D' = diag(2^(new - old)), which is
+  /// how the solution moves when A and B change by the matching similarity (SdcPlant's scaled
+  /// coordinates). The plain Solve uses exponents 0.
+  /// @throws InputError also when q_exponents does not have n entries in [-2^24, 2^24].
+  const MultiprecisionCareSummary& Solve(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                                         const Eigen::Ref<const Eigen::MatrixXd>& B,
+                                         const Eigen::Ref<const Eigen::MatrixXd>& Q,
+                                         const Eigen::Ref<const Eigen::MatrixXd>& R,
+                                         const MultiprecisionCareOptions& options,
+                                         const Eigen::Ref<const Eigen::VectorXi>& q_exponents);
+
   /// The next Solve starts from @p P (n x n, finite, symmetric: e.g. a double-precision
   /// solution at a nearby state) instead of the last certified P.
   void SetWarmStart(const Eigen::Ref<const Eigen::MatrixXd>& P);
+  /// (@p P is taken to be in the coordinates of exponents 0.)
   /// Forgets the warm start: the next Solve uses the sign function.
   void Reset();
   bool has_warm_start() const;

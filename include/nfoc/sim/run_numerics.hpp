@@ -2,6 +2,7 @@
 #include <optional>
 
 #include "nfoc/control/nfoc_controller.hpp"
+#include "nfoc/model/scaled_value.hpp"
 
 namespace nfoc {
 
@@ -9,7 +10,8 @@ namespace nfoc {
 /// total over its runs (a range search's probes, a basin's cells, a Monte Carlo's plants).
 struct RunNumerics {
   std::optional<PrecisionCounts> precision;  ///< NFOC runs only
-  std::optional<double> peak_abs_x6;         ///< saturation-augmented plants only: max |x6| [V]
+  /// Saturation-augmented plants only: max |x6| [V], exact past double's range.
+  std::optional<ScaledValue> peak_abs_x6;
   /// Counts summed, maxima kept; absent parts stay absent.
   void Add(const RunNumerics& other);
 };

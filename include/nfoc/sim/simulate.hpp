@@ -9,6 +9,8 @@
 // evaluated at t_j = j T only and its output held (zero-order hold), optionally one period late;
 // between samples the plant is integrated by RK4 steps of dt or by Dormand-Prince under the held
 // control. This is how a digital controller (the EV3's 4 ms loop) acts on the robot.
+#include <cmath>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -17,6 +19,7 @@
 
 #include "nfoc/control/controller.hpp"
 #include "nfoc/model/plant.hpp"
+#include "nfoc/model/scaled_value.hpp"
 
 namespace nfoc {
 
@@ -106,12 +109,23 @@ inline constexpr double kMaxSampledDt = 1e-3;
 
 /// Samples at t_k = k dt: x.col(k), u.col(k) = the control applied from t_k on, v.col(k) the
 /// physical input it amounts to (SdcPlant::PhysicalInput; equal to u for most plants).
+/// For a plant with an extended state i (SdcPlant::extended_state) whose controller follows it,
+/// x.col(k) and u.col(k) are in the scaled coordinates at exponent(k): the state is x(i, k)
+/// 2^exponent(k) and the input u.col(k) 2^exponent(k); StateAt and InputAt give them exactly.
 struct Trajectory {
   Eigen::VectorXd t;
   Eigen::MatrixXd x;
   Eigen::MatrixXd u;
   Eigen::MatrixXd v;
+  Eigen::Index extended_state = -1;  ///< i, or -1 when the plant has none
+  Eigen::VectorXi exponent;          ///< one per sample when extended_state >= 0, else empty
   Eigen::Index size() const { return t.size(); }
+  ScaledValue StateAt(Eigen::Index i, Eigen::Index k) const {
+    return {x(i, k), i == extended_state ? exponent(k) : 0};
+  }
+  ScaledValue InputAt(Eigen::Index j, Eigen::Index k) const {
+    return {u(j, k), extended_state >= 0 ? exponent(k) : 0};
+  }
 };
 
 /// What a Record::kSummary run keeps of state x_i, i = summary_rows[j]: what a settling time
@@ -141,6 +155,7 @@ struct SimulationSummary {
   /// v(t_0) is finite (it is for finite x0 unless PhysicalInput() makes NaN of finite input).
   double peak_abs_v = 0.0;
   Eigen::VectorXd last_x, last_u, last_v;  ///< the last sample, as Trajectory's last column
+  int last_exponent = 0;                   ///< and its exponent (Trajectory::exponent)
 };
 
 struct SimulationResult {
@@ -150,7 +165,22 @@ struct SimulationResult {
   long control_updates = 0;   ///< evaluations of the control law (one a sample when sampled)
   Trajectory trajectory;      ///< only the samples reached; empty unless Record::kTrajectory
   SimulationSummary summary;  ///< empty unless Record::kSummary
+  /// A plant with an extended state: its peak |x_i| over the samples, exact past double's
+  /// range (either record), and the largest exponent the run reached (0: never scaled).
+  std::optional<ScaledValue> peak_abs_extended;
+  int max_exponent = 0;
 };
+
+/// Range extension: when the plant has an extended state i, its controller
+/// follows_scaled_state(), the integrator is kRk4 and there is no control period, a run whose
+/// |x_i| passes kScaleUpAbove continues in the scaled coordinates (SdcPlant): x_i is divided by
+/// 2^kScaleStep and E raised by kScaleStep, and lowered again below kScaleDownBelow. The steps
+/// are then those of the unscaled RK4 (the same products, times a power of two). Otherwise x_i
+/// stays as it is and meets the state limits as any other state.
+inline constexpr int kScaleStep = 512;
+inline const double kScaleUpAbove = std::ldexp(1.0, 960);
+inline const double kScaleDownBelow = std::ldexp(1.0, 384);
+inline constexpr int kMaxScaleExponent = 1 << 22;
 
 /// @throws InputError when options are invalid, x0 has the wrong size, state_limits is neither
 /// empty nor one per state, or a summary row or a divergence bound's index is out of range (or

@@ -67,8 +67,9 @@ struct TwrMetrics {
   std::optional<double> settling_time_s;
   /// [theta, theta_dot, psi, psi_dot, integral of (theta - r)] at the last sample, SI.
   Eigen::VectorXd final_state;
-  /// Saturation-augmented plants (a sixth state): max |x6| over the run [V].
-  std::optional<double> peak_abs_x6;
+  /// Saturation-augmented plants (a sixth state): max |x6| over the run [V], exact past
+  /// double's range (Simulate's range extension).
+  std::optional<ScaledValue> peak_abs_x6;
 };
 
 struct TwrRunResult {
