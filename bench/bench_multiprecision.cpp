@@ -66,4 +66,41 @@ void BM_MultiprecisionUpdate(benchmark::State& state) {
 }
 BENCHMARK(BM_MultiprecisionUpdate)->Arg(6)->Arg(20)->Arg(70)->Unit(benchmark::kMicrosecond);
 
+// arg: the working precision [bits]. The x6 = 1e70 update at more precision than it needs: how
+// an update's cost grows with the precision, which past x6 = 1e300 grows by about 7 bits a
+// decade (the windup from 88 deg reaches 1e600 within 0.13 s).
+void BM_MultiprecisionUpdateAtBits(benchmark::State& state) {
+  const nfoc::TwrModel model(nfoc::Ev3Spec().Resolve());
+  const nfoc::SaturationAugmentedPlant plant(model, 48.0, Eigen::Vector2d(1.0, 1.0));
+  const Problem before = At(plant, 1e70 / 1.1), now = At(plant, 1e70);
+  nfoc::MultiprecisionCareSolver mp(6, 1);
+  nfoc::MultiprecisionCareOptions o;
+  o.bits = static_cast<int>(state.range(0));
+  Eigen::VectorXd x(6), u(1);
+  x << 0.4, 40.0, 0.52, -8.0, 0.02, 1e70;
+  long steps = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    mp.Reset();
+    if (!mp.Solve(before.A, before.B, before.Q, before.R, o).IsUsable())
+      throw std::runtime_error("the warm start did not certify");
+    state.ResumeTiming();
+    const nfoc::MultiprecisionCareSummary& s = mp.Solve(now.A, now.B, now.Q, now.R, o);
+    if (!s.IsUsable()) throw std::runtime_error("the update did not certify");
+    mp.ApplyGain(x, u);
+    steps += s.newton_steps;
+    benchmark::DoNotOptimize(u.data());
+  }
+  state.counters["newton_steps"] =
+      benchmark::Counter(static_cast<double>(steps), benchmark::Counter::kAvgIterations);
+}
+BENCHMARK(BM_MultiprecisionUpdateAtBits)
+    ->Arg(512)
+    ->Arg(1024)
+    ->Arg(2048)
+    ->Arg(4096)
+    ->Arg(8192)
+    ->Arg(16384)
+    ->Unit(benchmark::kMillisecond);
+
 }  // namespace

@@ -875,14 +875,19 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
   // The range searches through the windup: one step, the coarsest RK4 allows here, and a lower
   // precision cap than the figures', so that a search of some 40 runs fits the report's budget.
   const int range_cap = o.quick ? 256 : 1024;
+  const auto peak_x6 = [&](std::size_t i) {
+    const auto& p = windup_runs[i].run.metrics.peak_abs_x6;
+    return p ? p->Format(1) : std::string("?");
+  };
   const std::string windup = fmt::format(
-      "Under Q_c as printed x6 winds up far past the voltage limit (beyond 1e60 from 60 deg, past "
-      "1e300 from 88 deg, see the figure beside Figure 19); where double cannot certify an update "
-      "the run goes on in MPFR at the precision its certificate needs. This search caps that at "
-      "{} bits and runs at dt = 2.5e-4 s only, so a failure may be that cap or x6 leaving "
-      "double's range rather than the robot; `nfoc range --controller nfoc --saturation 48 "
-      "--dt 1e-4` (README) runs it without them",
-      range_cap);
+      "Under Q_c as printed x6 winds up far past the voltage limit (to {} from 60 deg, {} from "
+      "88 deg before the figure's {}-bit cap, see the figure beside Figure 19; past double's "
+      "range the run goes on in exact scaled coordinates); where double cannot certify an "
+      "update the run goes on in MPFR at the precision its certificate needs, about 7 bits per "
+      "decade of x6. This search caps that at {} bits and runs at dt = 2.5e-4 s only, so a "
+      "failure may be that cap rather than the robot; `nfoc range --controller nfoc "
+      "--saturation 48 --dt 1e-4` (README) runs it with the default cap",
+      peak_x6(1), peak_x6(0), figure_cap, range_cap);
   const std::vector<RangeClaim> ranges = {
       {"range-nfoc", "Sec. 4.2", "NFOC stabilisation range", 87.2, nfoc, 1e-3,
        "The paper states neither its step nor its criterion; the range grows as the step shrinks"},

@@ -123,9 +123,12 @@ TwrRunResult RunTwr(const SdcPlant& plant, Controller& controller, const TwrRunO
     sim.state_limits.assign(static_cast<std::size_t>(plant.state_dim()),
                             std::numeric_limits<double>::max());
     std::fill_n(sim.state_limits.begin(), 5, sim.state_limit);
-    // Past 1e300 the next step can overflow double: stop with that cause, not a bare NaN.
+    // Past 1e300 the next step can overflow double: stop with that cause, not a bare NaN. A
+    // controller that follows scaled coordinates never gets there (Simulate rescales x6 past
+    // 2^960); LOC, clipped or sensed loops and the sampled or adaptive integrators do.
     sim.divergence_bounds.push_back(
-        {5, 1e300, "|x6| passed 1e300, the end of what a double-precision state can follow"});
+        {5, 1e300,
+         "|x6| passed 1e300, the end of what an unscaled double-precision state can follow"});
   }
   sim.divergence_bounds.push_back(
       {2, options.criterion.max_pitch_deg * kDegToRad,
