@@ -93,7 +93,6 @@ Command AddSimulate(CLI::App& app) {
     const EstimationStats* est =
         sensed && sensed->options().estimator != EstimatorKind::kExact ? &sensed->stats() : nullptr;
     if (!o->csv.empty()) WriteFileAtomically(o->csv, TwrTrajectoryCsv(r), "--csv");
-    const TwrMetrics& mt = r.metrics;
     if (o->json) {
       nlohmann::json j;
       j["controller"] = controller;
@@ -123,38 +122,10 @@ Command AddSimulate(CLI::App& app) {
             {"samples", est->samples},
         };
       }
-      j["stable"] = r.stable;
-      j["verdict"] = r.verdict;
       j["criterion"] = run.criterion.Describe();
-      j["status"] = ToString(r.sim.status);
-      if (!r.sim.reason.empty()) j["reason"] = r.sim.reason;
-      j["stop_time_s"] = r.sim.stop_time;
-      j["control_updates"] = r.sim.control_updates;
-      j["peak_voltage_V"] = mt.peak_voltage_V;
-      j["peak_pitch_rate_deg_s"] = mt.peak_pitch_rate_deg_s;
-      j["peak_pitch_deg"] = mt.peak_pitch_deg;
-      j["settling_time_s"] = NumberOrNull(mt.settling_time_s);
-      j["pitch_settling_time_s"] = NumberOrNull(mt.pitch_settling_time_s);
-      j["theta_settling_time_s"] = NumberOrNull(mt.theta_settling_time_s);
-      j["settling_band"] = "2 % of each signal's peak excursion (psi, theta - r)";
-      j["final_state"] = ToJson(mt.final_state);
-      if (mt.peak_abs_x6) {
-        j["peak_abs_x6"] = NumberOrNull(mt.peak_abs_x6->ToDouble());
-        j["log10_peak_abs_x6"] = mt.peak_abs_x6->Log10Abs();
-      }
-      if (r.precision) j["precision"] = PrecisionCountsJson(*r.precision);
+      j.update(TwrRunResultJson(r));
       std::cout << j.dump(2) << "\n";
     } else {
-      auto opt = [](std::optional<double> v) {
-        return v ? fmt::format("{:.3f} s", *v) : std::string("not settled");
-      };
-      // A run stopped as non-finite may end on a NaN state: say so rather than print "nan".
-      auto fixed = [](double v, int decimals) {
-        return std::isfinite(v) ? fmt::format("{:.{}f}", v, decimals) : std::string("non-finite");
-      };
-      auto sci = [](double v) {
-        return std::isfinite(v) ? fmt::format("{:.3e}", v) : std::string("non-finite");
-      };
       const std::string sampled =
           o->sampling.period
               ? fmt::format(", period {:g} s{}{}", *o->sampling.period,
@@ -163,17 +134,10 @@ Command AddSimulate(CLI::App& app) {
                             : scenario.nfoc_design == NfocDesign::kDiscrete ? ", discrete SDRE"
                                                                             : "")
               : std::string();
-      std::cout << fmt::format(
-          "{} from psi0 = {:g} deg, r = {:g} deg, {} dt = {:g} s{}, {:g} s\n"
-          "  {}\n"
-          "  peak |v| = {} V, peak |psi_dot| = {} deg/s, peak |psi| = {} deg\n"
-          "  settling (2 % band): psi {}, theta {}\n"
-          "  final theta = {} rad, psi = {} rad\n",
-          controller, o->pitch_deg, o->reference_deg, o->integrator, o->dt, sampled, o->duration,
-          r.verdict, fixed(mt.peak_voltage_V, 2), fixed(mt.peak_pitch_rate_deg_s, 1),
-          fixed(mt.peak_pitch_deg, 2), opt(mt.pitch_settling_time_s), opt(mt.theta_settling_time_s),
-          fixed(mt.final_state(0), 4), sci(mt.final_state(2)));
-      if (mt.peak_abs_x6) std::cout << fmt::format("  peak |x6| = {}\n", mt.peak_abs_x6->Format(3));
+      std::cout << fmt::format("{} from psi0 = {:g} deg, r = {:g} deg, {} dt = {:g} s{}, {:g} s\n",
+                               controller, o->pitch_deg, o->reference_deg, o->integrator, o->dt,
+                               sampled, o->duration)
+                << TwrRunReport(r);
       if (sensed) {
         const SensorLoopOptions& loop = sensed->options();
         std::cout << fmt::format("  sensors {}{}, estimator {}, seed {}\n", ToString(loop.sensors),
@@ -186,7 +150,7 @@ Command AddSimulate(CLI::App& app) {
         std::cout << fmt::format("  pitch estimate error: peak {:.3f} deg, rms {:.3f} deg\n",
                                  est->peak_abs_pitch_error_rad * kRadToDeg,
                                  est->rms_pitch_error_rad() * kRadToDeg);
-      if (r.precision) std::cout << "  " << DescribePrecision(*r.precision) << "\n";
+      if (r.precision) std::cout << "  " << DescribePrecisionCounts(*r.precision) << "\n";
     }
     // A run that did not finish is a numerical outcome, reported above; exit 1 says so.
     return r.sim.status == RunStatus::kCompleted ? 0 : kExitNumerical;

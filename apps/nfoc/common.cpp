@@ -114,15 +114,8 @@ std::uint64_t ParseSeed(const std::string& text) {
   return v;
 }
 
-std::string DescribePrecision(const PrecisionCounts& c) {
-  std::string out = fmt::format("updates: {} in double", c.double_updates);
-  for (const auto& [bits, count] : c.multiprecision)
-    out += fmt::format(", {} at {} bits", count, bits);
-  return out + fmt::format("; highest precision {} bits", c.max_bits);
-}
-
 std::string DescribeNumerics(const RunNumerics& n) {
-  std::string out = n.precision ? DescribePrecision(*n.precision) : "";
+  std::string out = n.precision ? DescribePrecisionCounts(*n.precision) : "";
   if (n.peak_abs_x6)
     out += fmt::format("{}peak |x6| = {} V", out.empty() ? "" : "; ", n.peak_abs_x6->Format(3));
   return out;

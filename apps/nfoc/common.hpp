@@ -65,8 +65,6 @@ nlohmann::json ToJson(const Eigen::VectorXd& v);
 /// status, method, message, residual, rcond and closed_loop_eigenvalues ([re, im] pairs; null
 /// unless the solve succeeded, empty when not computed).
 nlohmann::json ToJson(const CareSummary& s);
-/// "updates: 98 332 in double, 117 at 128 bits, ...; highest 576 bits"
-std::string DescribePrecision(const PrecisionCounts& c);
 /// One line ("updates: ...; peak |x6| = ..."), empty when the runs had neither.
 std::string DescribeNumerics(const RunNumerics& n);
 /// A fixed layout of doubles for gathering over processes, and back.

@@ -55,8 +55,8 @@ double SaturationAugmentedPlant::PhiScaled(double s, int exponent) const {
 void SaturationAugmentedPlant::FactoriseScaled(const ConstVecRef& s, int exponent, MatRef A,
                                                MatRef B) const {
   if (exponent == 0) return Factorise(s, A, B);
-  // D^-1 A D multiplies x6's column by 2^E: phi(x6) / x6 2^E = phi(x6) / s (s != 0: |x6| is
-  // past 2^E / 2^64 whenever E > 0). B_s = 2^E D^-1 B leaves B = e6 as it is.
+  // D^-1 A D multiplies x6's column by 2^E: phi(x6) / x6 2^E = phi(x6) / s (s != 0: |s| is
+  // at least 2^384 whenever E > 0). B_s = 2^E D^-1 B leaves B = e6 as it is.
   FactoriseWith(s, PhiScaled(s(n_), exponent) / s(n_), A, B);
 }
 

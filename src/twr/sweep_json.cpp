@@ -3,6 +3,8 @@
 #include <cmath>
 #include <string>
 
+#include <fmt/format.h>
+
 namespace nfoc {
 
 nlohmann::json NumberOrNull(std::optional<double> v) {
@@ -29,6 +31,65 @@ nlohmann::json RunNumericsJson(const RunNumerics& n) {
     j["log10_peak_abs_x6"] = n.peak_abs_x6->Log10Abs();
   }
   return j;
+}
+
+nlohmann::json TwrRunResultJson(const TwrRunResult& r) {
+  const TwrMetrics& mt = r.metrics;
+  nlohmann::json j;
+  j["stable"] = r.stable;
+  j["verdict"] = r.verdict;
+  j["status"] = ToString(r.sim.status);
+  if (!r.sim.reason.empty()) j["reason"] = r.sim.reason;
+  j["stop_time_s"] = r.sim.stop_time;
+  j["control_updates"] = r.sim.control_updates;
+  j["peak_voltage_V"] = mt.peak_voltage_V;
+  j["peak_pitch_rate_deg_s"] = mt.peak_pitch_rate_deg_s;
+  j["peak_pitch_deg"] = mt.peak_pitch_deg;
+  j["settling_time_s"] = NumberOrNull(mt.settling_time_s);
+  j["pitch_settling_time_s"] = NumberOrNull(mt.pitch_settling_time_s);
+  j["theta_settling_time_s"] = NumberOrNull(mt.theta_settling_time_s);
+  j["settling_band"] = "2 % of each signal's peak excursion (psi, theta - r)";
+  nlohmann::json state = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < mt.final_state.size(); ++i)
+    state.push_back(NumberOrNull(mt.final_state(i)));
+  j["final_state"] = state;
+  if (mt.peak_abs_x6) {
+    j["peak_abs_x6"] = NumberOrNull(mt.peak_abs_x6->ToDouble());
+    j["log10_peak_abs_x6"] = mt.peak_abs_x6->Log10Abs();
+  }
+  if (r.precision) j["precision"] = PrecisionCountsJson(*r.precision);
+  return j;
+}
+
+std::string TwrRunReport(const TwrRunResult& r) {
+  const TwrMetrics& mt = r.metrics;
+  auto settled = [](std::optional<double> v) {
+    return v ? fmt::format("{:.3f} s", *v) : std::string("not settled");
+  };
+  // A run stopped as non-finite may end on a NaN state: say so rather than print "nan".
+  auto fixed = [](double v, int decimals) {
+    return std::isfinite(v) ? fmt::format("{:.{}f}", v, decimals) : std::string("non-finite");
+  };
+  auto sci = [](double v) {
+    return std::isfinite(v) ? fmt::format("{:.3e}", v) : std::string("non-finite");
+  };
+  std::string out = fmt::format(
+      "  {}\n"
+      "  peak |v| = {} V, peak |psi_dot| = {} deg/s, peak |psi| = {} deg\n"
+      "  settling (2 % band): psi {}, theta {}\n"
+      "  final theta = {} rad, psi = {} rad\n",
+      r.verdict, fixed(mt.peak_voltage_V, 2), fixed(mt.peak_pitch_rate_deg_s, 1),
+      fixed(mt.peak_pitch_deg, 2), settled(mt.pitch_settling_time_s),
+      settled(mt.theta_settling_time_s), fixed(mt.final_state(0), 4), sci(mt.final_state(2)));
+  if (mt.peak_abs_x6) out += fmt::format("  peak |x6| = {}\n", mt.peak_abs_x6->Format(3));
+  return out;
+}
+
+std::string DescribePrecisionCounts(const PrecisionCounts& c) {
+  std::string out = fmt::format("updates: {} in double", c.double_updates);
+  for (const auto& [bits, count] : c.multiprecision)
+    out += fmt::format(", {} at {} bits", count, bits);
+  return out + fmt::format("; highest precision {} bits", c.max_bits);
 }
 
 nlohmann::json RangeResultJson(const RangeResult& r) {

@@ -38,8 +38,8 @@ class SaturationAugmentedPlant final : public SdcPlant {
   std::string StateName(Eigen::Index i) const override;
 
   /// x6 may wind up past double's range (printed Q_c): it is the extended state (SdcPlant).
-  /// With E > 0 |x6| exceeds 2^E / 2^64 >> lambda, so phi(x6) = sign(x6) lambda; x6's column
-  /// of A_s is B(x) d phi(x6) / s, and B_s = (0, .., 0, 1).
+  /// With E > 0 |x6| is at least 2^(384 + E) >> lambda (Simulate's thresholds), so phi(x6) =
+  /// sign(x6) lambda; x6's column of A_s is B(x) d phi(x6) / s, and B_s = (0, .., 0, 1).
   Eigen::Index extended_state() const override { return n_; }
   void FactoriseScaled(const ConstVecRef& s, int exponent, MatRef A, MatRef B) const override;
   void DynamicsScaled(const ConstVecRef& s, int exponent, const ConstVecRef& w,

@@ -28,6 +28,20 @@ nlohmann::json PrecisionCountsJson(const PrecisionCounts& c);
 /// another with update().
 nlohmann::json RunNumericsJson(const RunNumerics& n);
 
+/// One run's outcome, as `nfoc simulate --json` prints it under its flags: stable, verdict,
+/// status, reason (when stopped), stop_time_s, control_updates, the peaks (V, deg/s, deg),
+/// settling times (null when not settled), settling_band, final_state (SI, x6 null past double's
+/// range), peak_abs_x6 and log10_peak_abs_x6 (augmented plants) and precision (NFOC).
+nlohmann::json TwrRunResultJson(const TwrRunResult& r);
+
+/// The lines `nfoc simulate` prints about the run: the verdict, peaks, settling times, final
+/// theta and psi, and peak |x6| (augmented plants); each starts with two spaces and ends with a
+/// newline. Non-finite values read "non-finite".
+std::string TwrRunReport(const TwrRunResult& r);
+
+/// "updates: N in double, N at B bits, ...; highest precision B bits".
+std::string DescribePrecisionCounts(const PrecisionCounts& c);
+
 /// One range search: last_stable_deg, first_unstable_deg (null when absent), failure_verdict,
 /// stable_above_failure_deg, runs (the probes), and RunNumericsJson over the probes.
 nlohmann::json RangeResultJson(const RangeResult& r);
