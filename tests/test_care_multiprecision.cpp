@@ -128,6 +128,19 @@ TEST(MultiprecisionCare, TooLittlePrecisionIsRefusedNotGuessed) {
       << "no certified gain exists yet";
 }
 
+TEST(MultiprecisionCare, AnIndefiniteStabilisingPIsRefusedWithThatCause) {
+  // a = -1, b = r = 1, q = -1/2: p^2 + 2p + 1/2 = 0, and the stabilising root (a - bk < 0 needs
+  // p > -1) is p = -1 + sqrt(1/2) < 0. x'Px is then no Lyapunov function: the refusal must say
+  // that, not only ask for more precision.
+  const MatrixXd A = MatrixXd::Constant(1, 1, -1.0), B = MatrixXd::Constant(1, 1, 1.0),
+                 Q = MatrixXd::Constant(1, 1, -0.5), R = MatrixXd::Constant(1, 1, 1.0);
+  MultiprecisionCareSolver mp(1, 1);
+  mp.SetWarmStart(MatrixXd::Constant(1, 1, -1.0 + std::sqrt(0.5)));
+  const MultiprecisionCareSummary& s = mp.Solve(A, B, Q, R, MultiprecisionCareOptions{});
+  EXPECT_FALSE(s.IsUsable());
+  EXPECT_NE(s.message.find("P is not positive definite"), std::string::npos) << s.message;
+}
+
 TEST(MultiprecisionCare, TheCertificateRefusesTheAntiStabilisingRoot) {
   // a = 1: roots p = (a +- sqrt(a^2 + b^2 q / r)) r / b^2. Warm-started at the negative
   // (anti-stabilising) one, Newton-Kleinman stays there; only the stabilising root may be

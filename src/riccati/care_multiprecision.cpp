@@ -468,7 +468,8 @@ class MultiprecisionCareSolver::Impl {
 
   // P > 0 and -(Ac'P + P Ac) > 0, with Ac from the current P (needs ClosedLoop()).
   bool Certified() {
-    if (!CertifyPositiveDefinite(Pt_, W_, s_)) return false;
+    p_definite_ = CertifyPositiveDefinite(Pt_, W_, s_);
+    if (!p_definite_) return false;
     Multiply(M_, Ac_, true, Pt_, false);  // Ac'P; M = -(Ac'P + (Ac'P)')
     for (Index j = 0; j < n_; ++j)
       for (Index i = 0; i <= j; ++i) {
@@ -499,10 +500,20 @@ class MultiprecisionCareSolver::Impl {
         // At the floor a further step rarely helps; two are allowed before giving up.
         if (++below_tolerance_steps > 2) {
           summary_.precision_short = true;
-          why = fmt::format(
-              "relative residual {:.2e} but the Lyapunov certificate fails (P or "
-              "-(Ac'P + P Ac) not positive definite): more precision is needed",
-              last);
+          // With Q >= 0 the stabilising P is positive definite and the certificate fails only
+          // for want of precision; with an indefinite Q, P itself may be indefinite, and then
+          // x'Px is no Lyapunov function at any precision.
+          why = p_definite_
+                    ? fmt::format(
+                          "relative residual {:.2e} but the Lyapunov certificate fails "
+                          "(-(Ac'P + P Ac) not positive definite): more precision is needed",
+                          last)
+                    : fmt::format(
+                          "relative residual {:.2e} but P is not positive definite in the "
+                          "working precision: more precision is needed if Q >= 0; with an "
+                          "indefinite Q the stabilising P may be indefinite, which this "
+                          "certificate cannot show",
+                          last);
           return false;
         }
       }
@@ -785,6 +796,7 @@ class MultiprecisionCareSolver::Impl {
   mutable Scalars gain_acc_{1};
   Scalars s_;
   std::vector<Index> piv_;
+  bool p_definite_ = false;  // the last certificate's P > 0 test
   bool have_warm_ = false;
   bool have_previous_warm_ = false;
   Eigen::MatrixXd P_d_, K_d_;
