@@ -7,6 +7,7 @@
 #include "common.hpp"
 #include "nfoc/error.hpp"
 #include "nfoc/io/care_input.hpp"
+#include "nfoc/io/care_json.hpp"
 #include "nfoc/riccati/care.hpp"
 
 namespace nfoc::cli {
@@ -38,18 +39,10 @@ Command AddCare(CLI::App& app) {
     const CareProblem p = LoadCareProblem(o->input);
     CareWorkspace ws(p.A.rows(), p.B.cols());
     const CareSummary s = SolveCare(p.A, p.B, p.Q, p.R, options, ws);
-    if (o->json) {
-      nlohmann::json j = ToJson(s);
-      j["P"] = s.IsUsable() ? ToJson(ws.P) : nlohmann::json(nullptr);
-      j["K"] = s.IsUsable() ? ToJson(ws.K) : nlohmann::json(nullptr);
-      std::cout << j.dump(2) << "\n";
-    } else if (s.IsUsable()) {
-      // Round-trip precision: the P printed is the P whose residual is reported (9 fixed
-      // decimals wiped out the digits of a P with entries of 1e-6, or of 1e6).
-      std::cout << "P =\n"
-                << FormatMatrixExact(ws.P) << "K =\n"
-                << FormatMatrixExact(ws.K) << s.BriefReport() << "\n";
-    }
+    if (o->json)
+      std::cout << CareSolutionJson(s, ws.P, ws.K).dump(2) << "\n";
+    else
+      std::cout << CareSolutionReport(s, ws.P, ws.K);
     if (!s.IsUsable()) {
       std::cerr << "nfoc care: " << s.BriefReport() << "\n";
       return kExitNumerical;

@@ -68,41 +68,6 @@ TwrConfig RobotOptions::Load() const {
   return cfg;
 }
 
-nlohmann::json ToJson(const Eigen::MatrixXd& M) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < M.rows(); ++i) {
-    nlohmann::json row = nlohmann::json::array();
-    for (Eigen::Index j = 0; j < M.cols(); ++j) row.push_back(M(i, j));
-    rows.push_back(row);
-  }
-  return rows;
-}
-
-nlohmann::json ToJson(const Eigen::VectorXd& v) {
-  nlohmann::json a = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v(i));
-  return a;
-}
-
-nlohmann::json ToJson(const CareSummary& s) {
-  nlohmann::json j;
-  j["status"] = ToString(s.status);
-  j["method"] = ToString(s.origin);
-  j["message"] = s.message;
-  j["residual"] =
-      NumberOrNull(s.relative_residual >= 0 ? std::optional(s.relative_residual) : std::nullopt);
-  j["rcond"] = NumberOrNull(s.rcond >= 0 ? std::optional(s.rcond) : std::nullopt);
-  // null without a solution, as P and K are: even a rejected P's eigenvalues (kInaccurate) would
-  // describe a closed loop the output does not give. Empty when not computed (the warm path).
-  nlohmann::json eig = s.IsUsable() ? nlohmann::json::array() : nlohmann::json(nullptr);
-  for (Eigen::Index i = 0; s.IsUsable() && i < s.closed_loop_eigenvalues.size() &&
-                           s.closed_loop_eigenvalues.allFinite();
-       ++i)
-    eig.push_back({s.closed_loop_eigenvalues(i).real(), s.closed_loop_eigenvalues(i).imag()});
-  j["closed_loop_eigenvalues"] = eig;
-  return j;
-}
-
 // Digits only, as a whole number in [0, 2^64): digits only (CLI11 would wrap "-1" round to 2^64 -
 // 1).
 std::uint64_t ParseSeed(const std::string& text) {
@@ -158,27 +123,6 @@ RunNumerics UnpackNumerics(const std::vector<double>& w) {
   }
   if (w[3] != 0.0) n.peak_abs_x6 = w[4];
   return n;
-}
-
-std::string FormatMatrix(const Eigen::MatrixXd& M, int decimals, const std::string& indent) {
-  std::string out;
-  for (Eigen::Index i = 0; i < M.rows(); ++i) {
-    out += indent + "[";
-    for (Eigen::Index j = 0; j < M.cols(); ++j)
-      out += fmt::format("{}{:.{}f}", j ? ", " : "", M(i, j), decimals);
-    out += "]\n";
-  }
-  return out;
-}
-
-std::string FormatMatrixExact(const Eigen::MatrixXd& M, const std::string& indent) {
-  std::string out;
-  for (Eigen::Index i = 0; i < M.rows(); ++i) {
-    out += indent + "[";
-    for (Eigen::Index j = 0; j < M.cols(); ++j) out += fmt::format("{}{}", j ? ", " : "", M(i, j));
-    out += "]\n";
-  }
-  return out;
 }
 
 }  // namespace nfoc::cli

@@ -1,6 +1,7 @@
 #pragma once
 // Shared pieces of the nfoc subcommands: the robot/weights options and JSON helpers.
 #include <cstdint>
+#include <initializer_list>
 #include <optional>
 #include <string>
 #include <utility>
@@ -11,6 +12,9 @@
 
 #include "nfoc/control/nfoc_controller.hpp"
 #include "nfoc/error.hpp"
+#include "nfoc/io/care_json.hpp"      // CareSummaryJson
+#include "nfoc/io/json.hpp"           // MatrixJson, VectorJson
+#include "nfoc/io/matrix_format.hpp"  // FormatMatrix, FormatMatrixExact
 #include "nfoc/riccati/care.hpp"
 #include "nfoc/twr/config.hpp"
 #include "nfoc/twr/run.hpp"
@@ -56,15 +60,32 @@ decltype(auto) AsFlag(const std::string& field, const std::string& flag, F&& f) 
   }
 }
 
+/// AsFlag for several fields at once: @p flags pairs each library field with its flag.
+template <class F>
+decltype(auto) AsFlags(std::initializer_list<std::pair<const char*, const char*>> flags, F&& f) {
+  try {
+    return std::forward<F>(f)();
+  } catch (const InputError& e) {
+    for (const auto& [field, flag] : flags)
+      if (e.field() == field) AsFlag(field, flag, [&]() -> int { throw e; });
+    throw;
+  }
+}
+
 /// A message on one line: newlines and other control characters (from a TOML key, a file name,
 /// a library message) become spaces, so stderr holds exactly one line per error.
 std::string OneLine(std::string text);
 
-nlohmann::json ToJson(const Eigen::MatrixXd& M);
-nlohmann::json ToJson(const Eigen::VectorXd& v);
-/// status, method, message, residual, rcond and closed_loop_eigenvalues ([re, im] pairs; null
-/// unless the solve succeeded, empty when not computed).
-nlohmann::json ToJson(const CareSummary& s);
+/// The library's JSON (io/json.hpp, io/care_json.hpp) under the names the commands use.
+inline nlohmann::json ToJson(const Eigen::MatrixXd& M) {
+  return MatrixJson(M);
+}
+inline nlohmann::json ToJson(const Eigen::VectorXd& v) {
+  return VectorJson(v);
+}
+inline nlohmann::json ToJson(const CareSummary& s) {
+  return CareSummaryJson(s);
+}
 /// "updates: 98 332 in double, 117 at 128 bits, ...; highest 576 bits"
 std::string DescribePrecision(const PrecisionCounts& c);
 /// One line ("updates: ...; peak |x6| = ..."), empty when the runs had neither.
@@ -75,9 +96,5 @@ std::vector<double> PackNumerics(const RunNumerics& n);
 RunNumerics UnpackNumerics(const std::vector<double>& w);
 /// --seed: a whole number in [0, 2^64), digits only. @throws InputError("--seed").
 std::uint64_t ParseSeed(const std::string& text);
-
-std::string FormatMatrix(const Eigen::MatrixXd& M, int decimals, const std::string& indent = "  ");
-/// The same with each entry in the shortest form that reads back as the same double.
-std::string FormatMatrixExact(const Eigen::MatrixXd& M, const std::string& indent = "  ");
 
 }  // namespace nfoc::cli

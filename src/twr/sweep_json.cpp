@@ -1,14 +1,8 @@
 #include "nfoc/twr/sweep_json.hpp"
 
-#include <cmath>
 #include <string>
 
 namespace nfoc {
-
-nlohmann::json NumberOrNull(std::optional<double> v) {
-  if (v && std::isfinite(*v)) return *v;
-  return nullptr;
-}
 
 nlohmann::json PrecisionCountsJson(const PrecisionCounts& c) {
   nlohmann::json j;

@@ -8,6 +8,7 @@
 
 #include "nfoc/control/nfoc_controller.hpp"
 #include "nfoc/experiments/range_search.hpp"
+#include "nfoc/io/json.hpp"  // NumberOrNull, MatrixJson, VectorJson
 #include "nfoc/sim/run_numerics.hpp"
 #include "nfoc/twr/basin.hpp"
 #include "nfoc/twr/range.hpp"
@@ -16,9 +17,6 @@
 #include "nfoc/twr/sdc_search.hpp"
 
 namespace nfoc {
-
-/// A number, or null when absent or not finite: never a NaN printed as if it were a result.
-nlohmann::json NumberOrNull(std::optional<double> v);
 
 /// {"double": N, "multiprecision": {"128": N, ...}, "max_bits": B}
 nlohmann::json PrecisionCountsJson(const PrecisionCounts& c);
