@@ -1,14 +1,11 @@
 #include <iostream>
 #include <memory>
 
-#include <fmt/format.h>
-
 #include "commands.hpp"
 #include "common.hpp"
-#include "nfoc/control/nfoc_controller.hpp"
 #include "nfoc/error.hpp"
 #include "nfoc/twr/controllers.hpp"
-#include "nfoc/twr/run.hpp"
+#include "nfoc/twr/gains.hpp"
 
 namespace nfoc::cli {
 
@@ -37,60 +34,26 @@ Command AddGains(CLI::App& app) {
   sub->add_flag("--json", o->json, "print a JSON object with key K");
   o->robot.Add(*sub);
   return [o]() {
-    const ControllerKind kind =
+    TwrGainOptions g;
+    g.controller =
         AsFlag("controller", "--controller", [&] { return ParseControllerKind(o->controller); });
-    RequireFiniteFlag("--pitch", o->pitch_deg);
-    RequireFiniteFlag("--pitch-rate", o->pitch_rate_deg_s);
-    const TwrSdc sdc = ParseTwrSdc(o->sdc, "--sdc");
-    const TwrQSchedule schedule = ParseTwrQSchedule(o->q_schedule, "--q-schedule");
-    if (kind != ControllerKind::kNfoc && (!sdc.IsPaper() || !schedule.IsConstant()))
-      throw InputError(sdc.IsPaper() ? "--q-schedule" : "--sdc",
-                       "applies to the NFOC controller only");
+    g.pitch_deg = o->pitch_deg;
+    g.pitch_rate_deg_s = o->pitch_rate_deg_s;
+    g.sdc = ParseTwrSdc(o->sdc, "--sdc");
+    g.q_schedule = ParseTwrQSchedule(o->q_schedule, "--q-schedule");
+    AsFlags({{"pitch_deg", "--pitch"},
+             {"pitch_rate_deg_s", "--pitch-rate"},
+             {"sdc", "--sdc"},
+             {"q_schedule", "--q-schedule"}},
+            [&] { g.Validate(); });
     const TwrConfig cfg = o->robot.Load();
-    const TwrModel model(cfg.robot.Resolve(), sdc);
-    ControllerDesign design = DesignTwrController(kind, model, cfg.weights, {}, schedule);
-    CareSummary summary = design.summary;
-    if (design.controller && kind == ControllerKind::kNfoc) {
-      Eigen::VectorXd x = Eigen::VectorXd::Zero(5);
-      x(2) = o->pitch_deg * kDegToRad;
-      x(3) = o->pitch_rate_deg_s * kDegToRad;
-      summary = static_cast<NfocController&>(*design.controller).UpdateGain(x);
-    }
-    if (!summary.IsUsable()) {
-      std::cerr << "nfoc gains: no stabilising gain: " << summary.BriefReport() << "\n";
-      if (o->json) {
-        nlohmann::json j;
-        j["care"] = ToJson(summary);
-        std::cout << j.dump(2) << "\n";
-      }
-      return kExitNumerical;
-    }
-    const Eigen::MatrixXd& K = design.controller->gain();
-    if (o->json) {
-      nlohmann::json j;
-      j["controller"] = o->controller;
-      if (kind == ControllerKind::kNfoc) {
-        j["sdc"] = sdc.ToString();
-        j["q_schedule"] = schedule.ToString();
-      }
-      j["pitch_deg"] = o->pitch_deg;
-      j["pitch_rate_deg_s"] = o->pitch_rate_deg_s;
-      j["K"] = ToJson(K);
-      j["state"] = {"theta", "theta_dot", "psi", "psi_dot", "theta_int"};
-      j["care"] = ToJson(summary);
-      std::cout << j.dump(2) << "\n";
-      return 0;
-    }
-    std::cout << fmt::format(
-                     "K ({}{}), u = -K x; rows v1, v2; columns theta, theta_dot, psi, "
-                     "psi_dot, theta_int (SI)\n",
-                     o->controller,
-                     kind == ControllerKind::kNfoc
-                         ? fmt::format(" frozen at x3 = {:g} deg, x4 = {:g} deg/s", o->pitch_deg,
-                                       o->pitch_rate_deg_s)
-                         : std::string(", on the linearised model"))
-              << FormatMatrix(K, 3) << summary.BriefReport() << "\n";
-    return 0;
+    const TwrGainResult r = ComputeTwrGain(cfg.robot.Resolve(), cfg.weights, g);
+    if (!r.ok()) std::cerr << "nfoc gains: no stabilising gain: " << r.care.BriefReport() << "\n";
+    if (o->json)
+      std::cout << TwrGainJson(g, r).dump(2) << "\n";
+    else
+      std::cout << TwrGainReport(g, r);
+    return r.ok() ? 0 : kExitNumerical;
   };
 }
 
