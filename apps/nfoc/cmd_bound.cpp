@@ -1,7 +1,7 @@
 #include <filesystem>
 #include <iostream>
-#include <map>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include <fmt/format.h>
@@ -13,55 +13,6 @@
 #include "scenario_options.hpp"
 
 namespace nfoc::cli {
-
-nlohmann::json ToJson(const TwrBoundResult& r, const TwrBoundOptions& o) {
-  nlohmann::json j;
-  j["status"] = ToString(r.search.status);
-  j["saturation_V"] = NumberOrNull(o.saturation_V);
-  j["model"] = o.linearised ? "linearised (Eq. 4)" : "nonlinear (Eq. 3)";
-  j["bound_deg"] = NumberOrNull(r.bound_deg);
-  j["first_unrecoverable_deg"] = NumberOrNull(r.first_unrecoverable_deg);
-  j["resolution_deg"] = o.resolution_deg;
-  j["search_hi_deg"] = o.hi_deg;
-  j["slab_deg"] = NumberOrNull(r.slab_deg);
-  j["box"] = {{"wheel_rate_deg_s", o.box.wheel_rate_deg_s},
-              {"pitch_deg", o.box.pitch_deg},
-              {"pitch_rate_deg_s", o.box.pitch_rate_deg_s},
-              {"lqr_certified", r.certificate.certified},
-              {"lqr_level_ratio", r.certificate.level_ratio}};
-  j["horizon_s"] = o.horizon_s;
-  j["intervals"] = o.intervals;
-  if (r.search.failed_at) {
-    j["failed_at_deg"] = *r.search.failed_at;
-    j["failure_reason"] = r.search.failure_reason;
-  }
-  if (r.search.minimum_time) {
-    const RecoverySolution& s = *r.search.minimum_time;
-    j["minimum_time"] = {{"status", ToString(s.status)},
-                         {"solver_status", s.solver_status},
-                         {"time_s", s.time},
-                         {"max_defect", s.max_defect},
-                         {"iterations", s.iterations},
-                         {"attempts", r.search.minimum_time_attempts}};
-  }
-  if (const RecoverySolution* h = TwrBoundHistory(r))
-    j["history"] = h == &*r.search.minimum_time ? "minimum time" : "feasible, not minimum time";
-  if (r.replay) j["replay_end_ratio"] = r.replay->end_ratio;
-  if (r.replay_fine) {
-    j["replay_fine_end_ratio"] = r.replay_fine->end_ratio;
-    j["replay_fine_substeps"] = r.replay_fine->substeps;
-    j["replay_substeps"] = r.replay->substeps;
-  }
-  nlohmann::json probes = nlohmann::json::array();
-  for (const RecoveryProbe& p : r.search.probes)
-    probes.push_back({{"pitch_deg", p.value},
-                      {"status", ToString(p.status)},
-                      {"solver_status", p.solver_status},
-                      {"shortfall", p.shortfall},
-                      {"iterations", p.iterations}});
-  j["probes"] = probes;
-  return j;
-}
 
 Command AddBound(CLI::App& app) {
   struct Opts {
@@ -111,82 +62,26 @@ Command AddBound(CLI::App& app) {
       b.box.pitch_deg = o->box[1];
       b.box.pitch_rate_deg_s = o->box[2];
     }
-    try {
-      b.Validate();
-    } catch (const InputError& e) {
-      // The library names its fields; the user needs the flag to change.
-      static const std::map<std::string, std::string> flags = {
-          {"box", "--box"},         {"resolution", "--resolution"}, {"hi", "--hi"},
-          {"horizon", "--horizon"}, {"intervals", "--intervals"},   {"saturation", "--saturation"}};
-      const auto it = flags.find(e.field());
-      if (it == flags.end()) throw;
-      AsFlag(e.field(), it->second, [&] { throw e; });
-    }
+    // The library names its fields; the user needs the flag to change.
+    AsFlags({{"box", "--box"},
+             {"resolution", "--resolution"},
+             {"hi", "--hi"},
+             {"horizon", "--horizon"},
+             {"intervals", "--intervals"},
+             {"saturation", "--saturation"}},
+            [&] { b.Validate(); });
     if (!o->out.empty())
       if (std::error_code ec; !std::filesystem::create_directories(o->out, ec) && ec)
         throw InputError("--out", fmt::format("cannot create '{}': {}", o->out, ec.message()));
     const TwrBoundResult r = ComputeTwrBound(cfg.robot.Resolve(), cfg.weights, b);
-    std::string figure_problem;
+    std::optional<TwrBoundFiles> files;
     if (!o->out.empty() && r.ok())
-      figure_problem = AsFlag("out", "--out", [&] { return WriteTwrBound(r, b, o->out); });
-    if (o->json) {
-      nlohmann::json j = ToJson(r, b);
-      if (!o->out.empty() && r.ok()) {
-        j["csv"] = (std::filesystem::path(o->out) / "bound.csv").string();
-        j["figure_problem"] = figure_problem;
-      }
-      std::cout << j.dump(2) << "\n";
-    } else {
-      const std::string limit =
-          b.saturation_V ? fmt::format("|v1| = |v2| <= {:g} V", *b.saturation_V) : "unlimited";
-      std::cout << fmt::format(
-          "recovery bound, {} model, {}; box |x2| <= {:g} deg/s, |x3| <= {:g} "
-          "deg, |x4| <= {:g} deg/s (LQR-certified: {})\n",
-          b.linearised ? "linearised" : "nonlinear", limit, b.box.wheel_rate_deg_s, b.box.pitch_deg,
-          b.box.pitch_rate_deg_s, r.certificate.certified ? "yes" : "NO");
-      if (!r.ok()) {
-        std::cout << fmt::format("  no bound: {}", ToString(r.search.status));
-        if (r.search.failed_at)
-          std::cout << fmt::format(" at {:.4f} deg: {}", *r.search.failed_at,
-                                   r.search.failure_reason);
-        std::cout << "\n";
-      } else {
-        if (r.search.status == RecoveryBoundStatus::kAllRecoverable)
-          std::cout << fmt::format(
-              "  bound: at least {:.2f} deg (recoverable at the search's end)\n", *r.bound_deg);
-        else
-          std::cout << fmt::format("  bound: {:.4f} deg (first unrecoverable {:.4f} deg)\n",
-                                   *r.bound_deg, *r.first_unrecoverable_deg);
-        if (r.slab_deg)
-          std::cout << fmt::format("  linearised closed form (Hu-Lin slab): {:.4f} deg\n",
-                                   *r.slab_deg);
-        if (!b.saturation_V) {
-          std::cout << "  minimum time: none (unlimited voltage recovers as fast as the NLP's "
-                       "floor allows)\n";
-        } else if (r.search.minimum_time) {
-          const RecoverySolution& s = *r.search.minimum_time;
-          if (s.status == RecoveryStatus::kRecoverable)
-            std::cout << fmt::format(
-                "  minimum recovery time from there: {:.4f} s (max defect "
-                "{:.2g})\n",
-                s.time, s.max_defect);
-          else
-            std::cout << fmt::format("  minimum time: {} ({})\n", ToString(s.status),
-                                     s.solver_status);
-        }
-        if (r.replay && r.replay_fine)
-          std::cout << fmt::format(
-              "  replayed in RK4: end at {:.3g} x the box at the NLP step, {:.3g} x at 1/{} of "
-              "it\n",
-              r.replay->end_ratio, r.replay_fine->end_ratio,
-              r.replay_fine->substeps / r.replay->substeps);
-      }
-      std::cout << fmt::format("  {} NLP solves\n", r.search.probes.size());
-      if (!o->out.empty() && r.ok())
-        std::cout << fmt::format(
-            "  wrote {}/bound.csv{}\n", o->out,
-            figure_problem.empty() ? " and bound.png/svg" : "; no figure: " + figure_problem);
-    }
+      files = TwrBoundFiles{o->out,
+                            AsFlag("out", "--out", [&] { return WriteTwrBound(r, b, o->out); })};
+    if (o->json)
+      std::cout << TwrBoundJson(r, b, files ? &*files : nullptr).dump(2) << "\n";
+    else
+      std::cout << TwrBoundReport(r, b, files ? &*files : nullptr);
     return r.ok() ? 0 : kExitNumerical;
   };
 }

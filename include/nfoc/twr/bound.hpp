@@ -14,6 +14,7 @@
 #include <string>
 
 #include <Eigen/Core>
+#include <nlohmann/json_fwd.hpp>
 
 #include "nfoc/analysis/recovery_bound.hpp"
 #include "nfoc/twr/controllers.hpp"
@@ -133,5 +134,25 @@ std::string TwrRecoveryCsv(const RecoverySolution& s);
 /// either way. @throws InputError("out", ...) when @p dir cannot be written.
 std::string WriteTwrBound(const TwrBoundResult& r, const TwrBoundOptions& options,
                           const std::string& dir);
+
+/// What WriteTwrBound wrote, for the reports: @p dir as the caller gave it, and its return value.
+struct TwrBoundFiles {
+  std::string dir;
+  std::string figure_problem;  ///< "" when bound.png/svg were drawn
+};
+
+/// Returns `nfoc bound --json`'s object: status, saturation_V, model, bound_deg,
+/// first_unrecoverable_deg, slab_deg (null when absent), resolution_deg, search_hi_deg, box (its
+/// half-widths, lqr_certified, lqr_level_ratio), horizon_s, intervals, failed_at_deg and
+/// failure_reason (when the search failed), minimum_time (when solved), history, the replays'
+/// end ratios and every probe; with @p files (only when r.ok()), csv and figure_problem too.
+nlohmann::json TwrBoundJson(const TwrBoundResult& r, const TwrBoundOptions& options,
+                            const TwrBoundFiles* files = nullptr);
+
+/// Returns `nfoc bound`'s text, one '\n'-terminated line each: the model, limit and box, the
+/// bound or why there is none, the closed form, the minimum time, the replays, the count of
+/// NLP solves and, with @p files (only when r.ok()), what was written.
+std::string TwrBoundReport(const TwrBoundResult& r, const TwrBoundOptions& options,
+                           const TwrBoundFiles* files = nullptr);
 
 }  // namespace nfoc
