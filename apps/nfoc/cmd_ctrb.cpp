@@ -1,11 +1,7 @@
 // nfoc ctrb: controllability maps of Section 4.1 / 4.3 (Figures 2, 15-18) with, optionally, the
 // path of a simulated run on top (Figures 5, 7, 9, 10).
-#include <algorithm>
-#include <array>
-#include <cmath>
 #include <filesystem>
 #include <iostream>
-#include <iterator>
 #include <memory>
 #include <optional>
 
@@ -14,8 +10,6 @@
 #include "commands.hpp"
 #include "common.hpp"
 #include "nfoc/error.hpp"
-#include "nfoc/io/csv.hpp"
-#include "nfoc/io/gnuplot.hpp"
 #include "nfoc/model/saturation.hpp"
 #include "nfoc/twr/controllability_figures.hpp"
 #include "nfoc/twr/run.hpp"
@@ -45,16 +39,6 @@ struct Opts {
   std::string sdc = "paper";
   RobotOptions robot;
 };
-
-nlohmann::json Json(const ControllabilityRuleStats& s, bool with_x6) {
-  nlohmann::json j;
-  j["deficient_points"] = s.deficient;
-  if (s.deficient == 0) return j;
-  j["x3_deg"] = {s.lo[0], s.hi[0]};
-  j["x4_deg_s"] = {s.lo[1], s.hi[1]};
-  if (with_x6) j["x6"] = {s.lo[2], s.hi[2]};
-  return j;
-}
 
 }  // namespace
 
@@ -211,138 +195,10 @@ Command AddCtrb(CLI::App& app) {
       std::cerr << "nfoc ctrb: controller design failed: " << *r.design_error << "\n";
       return kExitNumerical;
     }
-    const ControllabilityMap& map = r.map;
-    const Eigen::Index n = map.state_dim;
-    const std::optional<TrajectoryControllability>& traj = r.trajectory;
-    const std::string& model_name = r.model_name;
-    const ControllabilityRuleStats &by_matlab = r.matlab, &by_rel = r.relative,
-                                   &by_scaled = r.scaled;
-    const std::array<X6Edge, 2>& edges = r.x6_edges;
-    const double scaled_min = r.scaled_min, scaled_max = r.scaled_max, pbh_min = r.pbh_min,
-                 pbh_max = r.pbh_max, matlab_margin = r.matlab_margin;
-    const ControllabilityPoint* scaled_argmin = r.scaled_argmin ? &*r.scaled_argmin : nullptr;
-    const ControllabilityPoint* margin_argmin = r.margin_argmin ? &*r.margin_argmin : nullptr;
-    const std::size_t traj_deficient = r.trajectory_deficient, traj_outside = r.trajectory_outside;
-    const std::optional<double>& traj_first_deficient_t = r.trajectory_first_deficient_t;
-    const double traj_scaled_min = r.trajectory_scaled_min, traj_pbh_min = r.trajectory_pbh_min;
-    const double run_pitch = o->trajectory_pitch.value_or(0.0);
-
-    if (o->json) {
-      nlohmann::json j;
-      j["model"] = model_name;
-      j["states"] = n;
-      j["saturation_V"] = NumberOrNull(volts);
-      j["grid"] = {{"x3_deg", map.x3_deg.size()},
-                   {"x4_deg_s", map.x4_deg_s.size()},
-                   {"x6", map.x6.size()},
-                   {"points", map.points.size()}};
-      j["figure_rule"] = matlab_rule ? "matlab" : "relative";
-      j["relative_tolerance"] = spec.analysis.relative_tolerance;
-      j["sdc"] = sdc.ToString();
-      j["matlab"] = Json(by_matlab, map.has_x6());
-      j["relative"] = Json(by_rel, map.has_x6());
-      j["scaled_matlab"] = Json(by_scaled, map.has_x6());
-      j["sigma_ratio_scaled"] = {{"min", scaled_min}, {"max", scaled_max}};
-      if (scaled_argmin)
-        j["sigma_ratio_scaled"]["argmin"] = {scaled_argmin->x3_deg, scaled_argmin->x4_deg_s,
-                                             scaled_argmin->x6};
-      j["pbh_margin"] = {{"min", pbh_min}, {"max", pbh_max}};
-      if (margin_argmin)
-        j["matlab_closest_full"] = {
-            {"sigma_min_over_tolerance", matlab_margin},
-            {"at", {margin_argmin->x3_deg, margin_argmin->x4_deg_s, margin_argmin->x6}}};
-      if (map.has_x6()) {
-        nlohmann::json e = nlohmann::json::array();
-        for (const X6Edge& edge : edges) {
-          nlohmann::json k;
-          k["nearest_deficient"] = NumberOrNull(edge.nearest_deficient);
-          k["last_full_before_it"] = NumberOrNull(edge.last_full);
-          k["at_x3_deg"] = edge.at_x3;
-          k["at_x4_deg_s"] = edge.at_x4;
-          k["farthest_first_deficient"] = NumberOrNull(edge.farthest_deficient);
-          e.push_back(k);
-        }
-        j["x6_matlab_edges"] = {{"negative", e[0]}, {"positive", e[1]}};
-      }
-      if (traj) {
-        nlohmann::json t;
-        t["pitch_deg"] = run_pitch;
-        t["controller"] = ToString(trajectory_kind);
-        t["dt"] = run_dt;
-        t["stable"] = r.run->stable;
-        t["verdict"] = r.run->verdict;
-        t["samples"] = traj->points.size();
-        t["skipped"] = traj->skipped;
-        t["deficient_samples"] = traj_deficient;
-        t["first_deficient_t"] = NumberOrNull(traj_first_deficient_t);
-        t["outside_map"] = traj_outside;
-        t["sigma_ratio_scaled_min"] = NumberOrNull(traj_scaled_min);
-        t["pbh_margin_min"] = NumberOrNull(traj_pbh_min);
-        j["trajectory"] = t;
-      }
-      j["files"] = {(dir / "ctrb_map.csv").string()};
-      if (traj) j["files"].push_back((dir / "ctrb_trajectory.csv").string());
-      for (const std::string& f : r.figures) j["files"].push_back(f);
-      if (!r.figure_errors.empty()) j["figure_errors"] = r.figure_errors;
-      std::cout << j.dump(2) << "\n";
-    } else {
-      auto where = [&](const char* rule, const ControllabilityRuleStats& s) {
-        std::string line = fmt::format("  {}: {} of {} points rank deficient", rule, s.deficient,
-                                       map.points.size());
-        if (s.deficient > 0) {
-          line += fmt::format(", x3 in [{:g}, {:g}] deg, x4 in [{:g}, {:g}] deg/s", s.lo[0],
-                              s.hi[0], s.lo[1], s.hi[1]);
-          if (map.has_x6()) line += fmt::format(", x6 in [{:.3e}, {:.3e}]", s.lo[2], s.hi[2]);
-        }
-        return line + "\n";
-      };
-      std::cout << fmt::format("controllability of {}: {} x {} x {} grid\n", model_name,
-                               map.x3_deg.size(), map.x4_deg_s.size(),
-                               std::max<std::size_t>(1, map.x6.size()))
-                << where("MATLAB rule", by_matlab)
-                << where(fmt::format("relative {:g}", spec.analysis.relative_tolerance).c_str(),
-                         by_rel)
-                << where("MATLAB rule after equilibration", by_scaled)
-                << fmt::format(
-                       "  sigma_min/sigma_max after equilibration in [{:.3e}, {:.3e}]\n"
-                       "  PBH margin in [{:.3e}, {:.3e}]\n",
-                       scaled_min, scaled_max, pbh_min, pbh_max);
-      if (margin_argmin)
-        std::cout << fmt::format(
-            "  closest full-rank point to MATLAB's tolerance: sigma_min = {:.3g} tol at x3 = {:g} "
-            "deg, x4 = {:g} deg/s{}\n",
-            matlab_margin, margin_argmin->x3_deg, margin_argmin->x4_deg_s,
-            map.has_x6() ? fmt::format(", x6 = {:.4e}", margin_argmin->x6) : std::string());
-      if (map.has_x6())
-        for (int side = 0; side < 2; ++side) {
-          const X6Edge& e = edges[static_cast<std::size_t>(side)];
-          if (!e.nearest_deficient) {
-            std::cout << fmt::format("  x6 {} 0: MATLAB rank full on the whole grid\n",
-                                     side ? ">" : "<");
-            continue;
-          }
-          std::cout << fmt::format(
-              "  x6 {} 0: MATLAB rank first drops at |x6| = {:.4e} (last full {}), at x3 = {:g} "
-              "deg, x4 = {:g} deg/s; on every (x3, x4) by |x6| = {:.4e}\n",
-              side ? ">" : "<", std::abs(*e.nearest_deficient),
-              e.last_full ? fmt::format("{:.4e}", std::abs(*e.last_full)) : "none", e.at_x3,
-              e.at_x4, std::abs(*e.farthest_deficient));
-        }
-      if (traj)
-        std::cout << fmt::format(
-            "  run from {:g} deg ({}, dt = {:g} s): {}\n"
-            "    {} samples, {} rank deficient ({}), first at {}; {} outside the map; "
-            "min scaled ratio {:.3e}, min PBH margin {:.3e}\n",
-            run_pitch, ToString(trajectory_kind), run_dt, r.run->verdict, traj->points.size(),
-            traj_deficient, matlab_rule ? "MATLAB rule" : "relative rule",
-            traj_first_deficient_t ? fmt::format("t = {:.4f} s", *traj_first_deficient_t)
-                                   : std::string("never"),
-            traj_outside, traj_scaled_min, traj_pbh_min);
-      std::cout << "  wrote " << (dir / "ctrb_map.csv").string();
-      if (traj) std::cout << ", " << (dir / "ctrb_trajectory.csv").string();
-      for (const std::string& f : r.figures) std::cout << ", " << f;
-      std::cout << "\n";
-    }
+    if (o->json)
+      std::cout << ControllabilityFigureJson(fs_spec, r).dump(2) << "\n";
+    else
+      std::cout << ControllabilityFigureReport(fs_spec, r);
     if (!r.figure_errors.empty()) {
       for (const std::string& e : r.figure_errors)
         std::cerr << "nfoc ctrb: figure not made: " << OneLine(e) << "\n";

@@ -267,10 +267,8 @@ std::array<X6Edge, 2> X6MatlabEdges(const ControllabilityMap& map) {
 ControllabilityFigureResult MakeControllabilityFigure(const ControllabilityFigureSpec& spec) {
   ControllabilityFigureResult out;
   const std::optional<double> volts = spec.saturation_V;
-  const fs::path base(spec.output_base);
-  const fs::path dir = base.parent_path();
-  const std::string stem = base.filename().string();
-  if (stem.empty()) throw InputError("out", "output_base names no file");
+  if (fs::path(spec.output_base).filename().empty())
+    throw InputError("out", "output_base names no file");
   if (spec.run) {
     SimulationOptions sim;
     sim.dt = spec.run->dt;
@@ -286,7 +284,9 @@ ControllabilityFigureResult MakeControllabilityFigure(const ControllabilityFigur
   };
   out.map = ComputeControllabilityMap(factory, spec.map);
   const ControllabilityMap& map = out.map;
-  out.map_csv = (dir / (stem + "_map.csv")).string();
+  // output_base + suffix is the file <its directory> / (<its name> + suffix), spelled as the
+  // caller spelled the directory ("out//" stays "out//"): the path reported is the one given.
+  out.map_csv = spec.output_base + "_map.csv";
   WriteFileAtomically(out.map_csv, ControllabilityMapCsv(map), "out");
 
   // The run on top.
@@ -310,7 +310,7 @@ ControllabilityFigureResult MakeControllabilityFigure(const ControllabilityFigur
     out.run = e->Run(run);
     out.trajectory = ControllabilityAlongTrajectory(e->plant(), out.run->sim.trajectory.t,
                                                     out.run->sim.trajectory.x, spec.map.analysis);
-    out.trajectory_csv = (dir / (stem + "_trajectory.csv")).string();
+    out.trajectory_csv = spec.output_base + "_trajectory.csv";
     WriteFileAtomically(out.trajectory_csv, TrajectoryControllabilityCsv(*out.trajectory), "out");
   }
 

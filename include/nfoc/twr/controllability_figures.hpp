@@ -10,6 +10,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <nlohmann/json_fwd.hpp>
 
 #include "nfoc/twr/controllability_map.hpp"
 #include "nfoc/twr/controllers.hpp"
@@ -101,5 +102,21 @@ struct ControllabilityFigureResult {
 /// @throws InputError for an invalid spec (fields of ControllabilityMapSpec / GridAxis as
 /// ComputeControllabilityMap names them; "dt", "duration" for the run) or an unwritable file.
 ControllabilityFigureResult MakeControllabilityFigure(const ControllabilityFigureSpec& spec);
+
+/// Returns `nfoc ctrb --json`'s object for @p r, made by MakeControllabilityFigure(@p spec): model,
+/// states, saturation_V, grid sizes, figure_rule, relative_tolerance, sdc; per rank rule
+/// (matlab, relative, scaled_matlab) deficient_points and, when there are any, their bounding
+/// box; sigma_ratio_scaled and pbh_margin ranges with where they are least; the full-rank point
+/// closest to MATLAB's tolerance; with x6 the edges along it; with a run, the trajectory's
+/// figures; files (the CSV files, then the figures) and figure_errors when gnuplot failed.
+/// Not for a result with design_error (it has no run to describe).
+nlohmann::json ControllabilityFigureJson(const ControllabilityFigureSpec& spec,
+                                         const ControllabilityFigureResult& r);
+
+/// Returns `nfoc ctrb`'s text for the same: the grid, a line per rank rule, the ranges of the
+/// scale-aware measures, the closest full-rank point, the x6 edges, the run, and the files
+/// written, each line ending in '\n'.
+std::string ControllabilityFigureReport(const ControllabilityFigureSpec& spec,
+                                        const ControllabilityFigureResult& r);
 
 }  // namespace nfoc
