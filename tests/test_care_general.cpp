@@ -108,5 +108,75 @@ TEST(GeneralCare, UnstabilisableIsAStatus) {
   EXPECT_EQ(r.summary.status, CareStatus::kNotStabilisable) << r.summary.BriefReport();
 }
 
+// The residual of the returned X on the caller's own equation, recomputed here independently in
+// long double (R^-1 by LU, unfactored products), on seeded problems whose E and R span six
+// decades each: there the reduction to SolveCare's form rounds A_r by kappa(E) eps, so the
+// reduced problem's residual says little about X's. The reported residual must be X's, within a
+// factor of 2 (the summation order differs; long double's 11 extra bits keep both sums' rounding
+// far below a residual of 1e-16 or more), with and without the refinement on the general
+// equation, and the refinement must not leave X worse than the reduction did.
+TEST(GeneralCare, ReportedResidualIsTheReturnedXsOnIllScaledProblems) {
+  using LongMat = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+  const auto true_residual = [](const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q,
+                                const MatrixXd& R, const MatrixXd& S, const MatrixXd& E,
+                                const MatrixXd& X) {
+    const LongMat Al = A.cast<long double>(), Bl = B.cast<long double>(),
+                  Ql = Q.cast<long double>(), Sl = S.cast<long double>(),
+                  El = E.cast<long double>(), Xl = X.cast<long double>();
+    const LongMat Rinv = R.cast<long double>().fullPivLu().inverse();
+    const LongMat EXA = El.transpose() * Xl * Al, AXE = Al.transpose() * Xl * El;
+    const LongMat cross =
+        (El.transpose() * Xl * Bl + Sl) * Rinv * (Bl.transpose() * Xl * El + Sl.transpose());
+    const LongMat res = EXA + AXE - cross + Ql;
+    return static_cast<double>(res.norm() / (EXA.norm() + AXE.norm() + cross.norm() + Ql.norm()));
+  };
+  std::mt19937 rng(20261221);
+  std::normal_distribution<double> normal;
+  std::uniform_real_distribution<double> decade(-3.0, 3.0);
+  for (int trial = 0; trial < 12; ++trial) {
+    const int n = 4 + trial % 5, m = 1 + trial % 3;
+    const auto random = [&](int r, int c) {
+      return MatrixXd(MatrixXd::NullaryExpr(r, c, [&] { return normal(rng); }));
+    };
+    const auto scales = [&](int k) {
+      return Eigen::VectorXd(
+          Eigen::VectorXd::NullaryExpr(k, [&] { return std::pow(10.0, decade(rng)); }));
+    };
+    const MatrixXd A = random(n, n), B = random(n, m), C = random(n, n);
+    const MatrixXd E = scales(n).asDiagonal() * (MatrixXd::Identity(n, n) + 0.2 * random(n, n)) *
+                       scales(n).asDiagonal();
+    const Eigen::VectorXd r = scales(m);
+    const MatrixXd R = r.asDiagonal();
+    // Q - S R^-1 S' stays positive definite: Q = C'C + I and S = 0.1 L R^(1/2), |L| ~ 1.
+    const MatrixXd S = 0.1 * random(n, m) * r.cwiseSqrt().asDiagonal() / std::sqrt(double(n));
+    const MatrixXd Q = C.transpose() * C + MatrixXd::Identity(n, n);
+    CareOptions unrefined;
+    unrefined.max_adaptive_refinement_steps = 0;
+    const GeneralCareResult g0 = SolveGeneralCare(A, B, Q, R, S, E, unrefined);
+    const GeneralCareResult g = SolveGeneralCare(A, B, Q, R, S, E);
+    ASSERT_TRUE(g.summary.IsUsable()) << "trial " << trial << ": " << g.summary.BriefReport();
+    // Without refinement the reduced solve may itself be refused (kInaccurate on A_r): then it
+    // returns no X, and only the refined one is checked.
+    const bool unrefined_x = g0.X.size() != 0;
+    for (const GeneralCareResult* x : {&g0, &g}) {
+      if (x->X.size() == 0) continue;
+      const double reported = x->summary.relative_residual,
+                   actual = true_residual(A, B, Q, R, S, E, x->X);
+      EXPECT_GT(reported, 0.0) << trial;
+      EXPECT_LE(reported, 2.0 * actual) << "trial " << trial << (x == &g ? "" : " unrefined");
+      EXPECT_GE(reported, 0.5 * actual) << "trial " << trial << (x == &g ? "" : " unrefined");
+    }
+    if (unrefined_x) {
+      EXPECT_LE(g.summary.relative_residual, g0.summary.relative_residual) << trial;
+    }
+    // Refined to the adaptive threshold (1e-12), within a factor 10 for the last step's
+    // rounding; with no refinement at all some trials stay near 1e-9.
+    EXPECT_LT(g.summary.relative_residual, 1e-11) << trial;
+    // G is the returned X's: R^-1 (B'XE + S'), to rounding of that product (cond(R) <= 1e6).
+    const MatrixXd G = R.inverse() * (B.transpose() * g.X * E + S.transpose());
+    EXPECT_LT((G - g.G).norm(), 1e-8 * G.norm()) << trial;
+  }
+}
+
 }  // namespace
 }  // namespace nfoc

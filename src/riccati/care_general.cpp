@@ -1,6 +1,7 @@
 #include "nfoc/riccati/care_general.hpp"
 
 #include <cmath>
+#include <utility>
 
 #include <fmt/format.h>
 #include <Eigen/Cholesky>
@@ -10,6 +11,45 @@
 #include "nfoc/error.hpp"
 
 namespace nfoc {
+
+namespace {
+
+using LongMat = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+
+struct GeneralResidual {
+  Eigen::MatrixXd residual;  // E'XA + A'XE - (E'XB + S) G + Q, rounded once to double
+  Eigen::MatrixXd G;         // R^-1 (B'XE + S'), rounded once
+  double relative = 0.0;     // ||residual|| / (2 ||E'XA|| + ||(E'XB + S) G|| + ||Q||)
+};
+
+// In long double (64-bit significand on x86, 11 bits more than double): the products' rounding
+// stays below the residual of a refined X, so the number reported is the X's, not the
+// arithmetic's. S or E empty: zero or the identity.
+GeneralResidual GeneralCareResidual(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                                    const Eigen::Ref<const Eigen::MatrixXd>& B,
+                                    const Eigen::Ref<const Eigen::MatrixXd>& Q,
+                                    const Eigen::Ref<const Eigen::MatrixXd>& R,
+                                    const Eigen::Ref<const Eigen::MatrixXd>& S,
+                                    const Eigen::Ref<const Eigen::MatrixXd>& E,
+                                    const Eigen::MatrixXd& X) {
+  const LongMat Al = A.cast<long double>(), Bl = B.cast<long double>(), Xl = X.cast<long double>(),
+                Ql = Q.cast<long double>();
+  const LongMat XE = E.size() != 0 ? LongMat(Xl * E.cast<long double>()) : Xl;
+  const LongMat EXA = XE.transpose() * Al;
+  LongMat EXBS = XE.transpose() * Bl;
+  if (S.size() != 0) EXBS += S.cast<long double>();
+  const LongMat G = R.cast<long double>().llt().solve(EXBS.transpose());
+  const LongMat cross = EXBS * G;
+  const LongMat res = EXA + EXA.transpose() - cross + Ql;
+  const long double scale = 2.0L * EXA.norm() + cross.norm() + Ql.norm();
+  GeneralResidual out;
+  out.residual = res.cast<double>();
+  out.G = G.cast<double>();
+  out.relative = static_cast<double>(scale > 0.0L ? res.norm() / scale : res.norm());
+  return out;
+}
+
+}  // namespace
 
 GeneralCareResult SolveGeneralCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
                                    const Eigen::Ref<const Eigen::MatrixXd>& B,
@@ -68,27 +108,45 @@ GeneralCareResult SolveGeneralCare(const Eigen::Ref<const Eigen::MatrixXd>& A,
   SolveCare(Ar, Br, Qr, R, options, ws, summary);
   if (!summary.IsUsable()) return result;
 
-  result.G = ws.K;
-  if (RinvSt.size() != 0) result.G += RinvSt;
-  if (has_E) {
-    // X = E^-T P E^-1, through E^-1 (formed once: n is small, and E was checked well
-    // conditioned above).
-    const Eigen::MatrixXd Einv = lu.inverse();
-    result.X = Einv.transpose() * ws.P * Einv;
-    result.X = 0.5 * (result.X + result.X.transpose());
-  } else {
+  if (!has_S && !has_E) {  // the caller's problem is SolveCare's: its P, K and residual
     result.X = ws.P;
+    result.G = ws.K;
+    return result;
   }
+  // X = E^-T P E^-1, through E^-1 (formed once: n is small, and E was checked well conditioned
+  // above).
+  const Eigen::MatrixXd Einv = has_E ? Eigen::MatrixXd(lu.inverse()) : Eigen::MatrixXd();
+  auto to_general = [&](const Eigen::MatrixXd& P) -> Eigen::MatrixXd {
+    Eigen::MatrixXd X = has_E ? Eigen::MatrixXd(Einv.transpose() * P * Einv) : P;
+    return 0.5 * (X + X.transpose());
+  };
+  result.X = to_general(ws.P);
 
-  // The residual of the equation the caller posed, not of the reduced one.
-  const Eigen::MatrixXd XE = has_E ? Eigen::MatrixXd(result.X * E) : result.X;  // X E
-  const Eigen::MatrixXd EXA = XE.transpose() * A;                               // E'XA
-  Eigen::MatrixXd EXBS = XE.transpose() * B;                                    // E'XB + S
-  if (has_S) EXBS += S;
-  const Eigen::MatrixXd cross = EXBS * result.G;
-  const Eigen::MatrixXd residual = EXA + EXA.transpose() - cross + Q;
-  const double scale = 2.0 * EXA.norm() + cross.norm() + Q.norm();
-  summary.relative_residual = scale > 0.0 ? residual.norm() / scale : residual.norm();
+  // The reduced problem's rounding (kappa(E) eps in A_r, S R^-1 S' against Q) is not the
+  // caller's: refine X on the caller's own equation, Newton steps whose residual is summed in
+  // long double from A, B, Q, R, S, E, and report that residual.
+  GeneralResidual res = GeneralCareResidual(A, B, Q, R, S, E, result.X);
+  const int max_steps = options.max_adaptive_refinement_steps;  // 0: the residual only
+  for (int step = 0; step < max_steps && res.relative > options.adaptive_refinement_threshold;
+       ++step) {
+    // The linearisation at X in direction D is E'D Ac + Ac'D E, Ac = A - BG; with
+    // Delta = E'DE it is F'Delta + Delta F, F = E^-1 Ac: a standard Lyapunov equation, solved by
+    // NewtonKleinmanStep with F as its "A" and K = 0 (its B then unused).
+    Eigen::MatrixXd F = A - B * res.G;
+    if (has_E) F = lu.solve(F);
+    ws.K.setZero();
+    ws.P.setZero();  // the step adds Delta to P: ws.P is Delta after it
+    ws.nn3 = res.residual;
+    if (!internal::NewtonKleinmanStep(F, Br, ws)) break;
+    const Eigen::MatrixXd trial = result.X + to_general(ws.P);
+    GeneralResidual next = GeneralCareResidual(A, B, Q, R, S, E, trial);
+    if (!(next.relative < res.relative)) break;  // at the rounding floor: keep the better X
+    result.X = trial;
+    res = std::move(next);
+    ++summary.refinement_steps_done;
+  }
+  result.G = res.G;
+  summary.relative_residual = res.relative;
   if (!std::isfinite(summary.relative_residual) ||
       summary.relative_residual > options.residual_tolerance) {
     summary.status = CareStatus::kInaccurate;

@@ -7,9 +7,10 @@
 //
 // Solved by the standard reductions to SolveCare's form, for an invertible E:
 //   A_r = E^-1 (A - B R^-1 S'),  B_r = E^-1 B,  Q_r = Q - S R^-1 S',
-// whose stabilising P gives X = E^-T P E^-1 and G = R^-1 (B_r' P + S'). The reduction costs two
-// LU solves with E; it loses accuracy when E is ill conditioned (kappa(E) multiplies the
-// rounding of A_r), which the residual below, taken on the original equation, reports.
+// whose stabilising P gives X = E^-T P E^-1. The reduction costs two LU solves with E and
+// rounds A_r by kappa(E) eps, and Q_r by eps ||S R^-1 S'||; so X is then refined on the caller's
+// own equation (Newton steps whose residual is summed in long double from A, B, Q, R, S, E), and
+// G and the residual reported are those of the X returned. Without S and E it is SolveCare's P, K.
 #include <Eigen/Core>
 
 #include "nfoc/riccati/care.hpp"
@@ -21,7 +22,9 @@ struct GeneralCareResult {
   Eigen::MatrixXd G;  ///< m x n gain R^-1 (B'XE + S')
   /// summary.closed_loop_eigenvalues: the generalised eigenvalues of (A - BG, E).
   /// summary.relative_residual: ||res||_F / (||E'XA||_F + ||A'XE||_F + ||(E'XB + S) G||_F +
-  /// ||Q||_F) on the general equation above; kInaccurate when above options.residual_tolerance.
+  /// ||Q||_F) of the returned X on the general equation above, summed in long double (with S or
+  /// E; SolveCare's residual without); kInaccurate when above options.residual_tolerance.
+  /// summary.refinement_steps_done counts the steps on the general equation too.
   CareSummary summary;
 };
 
