@@ -795,5 +795,56 @@ TEST(CareNoAllocation, RepeatedSolvesWithOneWorkspace) {
   EXPECT_GT(refinement[2], 0) << "the 89 deg state should exercise the refinement path";
 }
 
+// The stabilisability diagnosis is free of units: scaling the inputs (B -> B d) or the states
+// (A -> D^-1 A D, B -> D^-1 B) by up to 1e12 changes no answer, for controllable pairs and for
+// ones with an uncontrollable unstable mode alike. The singular values of [A - lambda I, B] are
+// not: B = 1e-12 [1; 1] on A = diag(1, 2) fell below their 1e-10 relative rank tolerance.
+TEST(CareStabilisable, DiagnosisIsFreeOfUnits) {
+  const MatrixXd A_diag = (MatrixXd(2, 2) << 1, 0, 0, 2).finished();
+  const MatrixXd A_coupled = (MatrixXd(2, 2) << 1, 1, 0, 2).finished();
+  const MatrixXd b_both = (MatrixXd(2, 1) << 1, 1).finished();
+  const MatrixXd b_second = (MatrixXd(2, 1) << 0, 1).finished();
+  struct Case {
+    const char* name;
+    MatrixXd A, B;
+    bool stabilisable;
+  };
+  const Case cases[] = {
+      {"diagonal, both modes driven", A_diag, b_both, true},
+      {"coupled, the first mode through the second", A_coupled, b_second, true},
+      {"diagonal, the +1 mode undriven", A_diag, b_second, false},
+      {"double eigenvalue, one input", MatrixXd::Identity(2, 2), b_both, false},
+  };
+  for (const Case& c : cases)
+    for (const double u : {1.0, 1e-12, 1e12})
+      for (const double d : {1.0, 1e-12, 1e12}) {
+        const Eigen::Vector2d scale(1.0, d);  // state 2 in other units
+        const MatrixXd A = scale.cwiseInverse().asDiagonal() * c.A * scale.asDiagonal();
+        const MatrixXd B = scale.cwiseInverse().asDiagonal() * c.B * u;
+        EXPECT_EQ(IsStabilisable(A, B), c.stabilisable)
+            << c.name << ", inputs x " << u << ", state 2 x " << d;
+      }
+}
+
+// Where a solve fails on a stabilisable pair, the label is the backend's (SB02OD's info 6 or
+// U11's rcond: a singular solution basis), not not_stabilisable. B = 1e-12 [1; 1] with R = 1 is
+// B = [1; 1] with R = 1e24 in other input units; P ~ 1e24 defeats both backends here.
+TEST(CareStabilisable, FailureOnAStabilisablePairKeepsTheBackendsCause) {
+  Problem p;
+  p.A = (MatrixXd(2, 2) << 1, 0, 0, 2).finished();
+  p.B = (MatrixXd(2, 1) << 1e-12, 1e-12).finished();
+  p.Q = MatrixXd::Identity(2, 2);
+  p.R = MatrixXd::Identity(1, 1);
+  int failed = 0;
+  for (const CareMethod method : {CareMethod::kHamiltonianSchur, CareMethod::kSlicotSb02od}) {
+    const Solved s = Solve(p, method);
+    if (s.summary.IsUsable()) continue;  // a backend that copes is fine too
+    ++failed;
+    EXPECT_NE(s.summary.status, CareStatus::kNotStabilisable)
+        << ToString(method) << ": " << s.summary.BriefReport();
+    EXPECT_EQ(s.summary.message.find("not stabilisable"), std::string::npos) << s.summary.message;
+  }
+}
+
 }  // namespace
 }  // namespace nfoc

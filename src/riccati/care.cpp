@@ -178,21 +178,53 @@ double CareRelativeResidual(const Eigen::Ref<const Eigen::MatrixXd>& A,
 
 bool IsStabilisable(const Eigen::Ref<const Eigen::MatrixXd>& A,
                     const Eigen::Ref<const Eigen::MatrixXd>& B, double rank_tol) {
-  const Eigen::Index n = A.rows();
+  const Eigen::Index n = A.rows(), m = B.cols();
   if (n == 0) return true;
-  Eigen::EigenSolver<Eigen::MatrixXd> es(A, false);
+  // Left eigenvectors w (w^T A = lambda w^T) as the right ones of A^T.
+  Eigen::EigenSolver<Eigen::MatrixXd> es(A.transpose(), true);
   if (es.info() != Eigen::Success) return false;
-  const double scale = std::max(1.0, A.norm());
-  Eigen::MatrixXcd pbh(n, n + B.cols());
+  const Eigen::VectorXcd& lambda = es.eigenvalues();
+  // The spectral radius, not ||A||: it is the same in every state units (||A|| of
+  // [[1, 1e12], [0, 2]] would call the eigenvalues 1 and 2 a cluster).
+  const double radius = lambda.cwiseAbs().maxCoeff();
+  // B's columns to unit length: a change of input units changes no answer.
+  Eigen::MatrixXd Bn = B;
+  for (Eigen::Index j = 0; j < m; ++j)
+    if (const double c = Bn.col(j).norm(); c > 0.0) Bn.col(j) /= c;
   for (Eigen::Index i = 0; i < n; ++i) {
-    const std::complex<double> lambda = es.eigenvalues()(i);
-    if (lambda.real() < -1e-10 * scale) continue;
+    // Relative: a change of time units scales A, B and the eigenvalues alike.
+    if (lambda(i).real() < -1e-10 * radius) continue;
+    bool simple = true;
+    for (Eigen::Index k = 0; k < n && simple; ++k)
+      simple = k == i || std::abs(lambda(k) - lambda(i)) > 1e-6 * radius;
+    if (simple) {
+      // The mode is uncontrollable when w^T b_j vanishes for every input j. Measured against
+      // sum_k |w_k| |b_kj|, the sum it cancels from, the ratio is unchanged by scaling states
+      // (w_k d_k times b_kj / d_k) and inputs; the singular values of [A - lambda I, B] are
+      // not: B = 1e-12 [1; 1] on A = diag(1, 2) looked uncontrollable to them.
+      const Eigen::VectorXcd w = es.eigenvectors().col(i);
+      double ratio = 0.0;
+      for (Eigen::Index j = 0; j < m; ++j) {
+        std::complex<double> dot = 0.0;
+        double sum = 0.0;
+        for (Eigen::Index k = 0; k < n; ++k) {
+          dot += w(k) * B(k, j);
+          sum += std::abs(w(k)) * std::abs(B(k, j));
+        }
+        if (sum > 0.0) ratio = std::max(ratio, std::abs(dot) / sum);
+      }
+      if (!(ratio > rank_tol)) return false;
+      continue;
+    }
+    // A multiple (or clustered) eigenvalue has no single w: the rank of [A - lambda I, B] on
+    // the input-normalised pair, which is free of input units but not of state units.
+    Eigen::MatrixXcd pbh(n, n + m);
     pbh.leftCols(n) = A.cast<std::complex<double>>();
-    pbh.leftCols(n).diagonal().array() -= lambda;
-    pbh.rightCols(B.cols()) = B.cast<std::complex<double>>();
+    pbh.leftCols(n).diagonal().array() -= lambda(i);
+    pbh.rightCols(m) = Bn.cast<std::complex<double>>();
     Eigen::JacobiSVD<Eigen::MatrixXcd> svd(pbh);
-    const auto& s = svd.singularValues();
-    if (s(0) == 0.0 || s(n - 1) <= rank_tol * s(0)) return false;
+    const auto& sv = svd.singularValues();
+    if (sv(0) == 0.0 || sv(n - 1) <= rank_tol * sv(0)) return false;
   }
   return true;
 }

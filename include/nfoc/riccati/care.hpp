@@ -195,8 +195,12 @@ double CareRelativeResidual(const Eigen::Ref<const Eigen::MatrixXd>& A,
                             const Eigen::Ref<const Eigen::MatrixXd>& R,
                             const Eigen::Ref<const Eigen::MatrixXd>& P);
 
-/// PBH test: every eigenvalue lambda of A with Re(lambda) >= -tol has rank [A - lambda I, B] = n.
-/// The rank uses a relative singular-value threshold @p rank_tol.
+/// PBH test: returns whether every eigenvalue lambda of A with Re(lambda) >= -1e-10 rho(A) is
+/// controllable. A simple eigenvalue with left eigenvector w is uncontrollable when, for every
+/// column b_j of B, |w^T b_j| <= @p rank_tol sum_k |w_k| |b_kj| (a ratio that changes of state,
+/// input and time units leave alone); a multiple one (within 1e-6 rho(A) of another) when
+/// [A - lambda I, B D] has sigma_min <= @p rank_tol sigma_max, D scaling B's columns to unit
+/// length. rho(A) is the spectral radius, the same in any state units.
 bool IsStabilisable(const Eigen::Ref<const Eigen::MatrixXd>& A,
                     const Eigen::Ref<const Eigen::MatrixXd>& B, double rank_tol = 1e-10);
 
