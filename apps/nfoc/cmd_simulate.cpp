@@ -83,7 +83,7 @@ Command AddSimulate(CLI::App& app) {
         j["stable"] = false;
         j["status"] = "design_failed";
         j["reason"] = "controller design failed: " + design.message;
-        j["care"] = ToJson(design);
+        j["care"] = CareSummaryJson(design);
         std::cout << j.dump(2) << "\n";
       }
       return kExitNumerical;

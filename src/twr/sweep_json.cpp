@@ -1,16 +1,10 @@
 #include "nfoc/twr/sweep_json.hpp"
 
-#include <cmath>
 #include <string>
 
 #include <fmt/format.h>
 
 namespace nfoc {
-
-nlohmann::json NumberOrNull(std::optional<double> v) {
-  if (v && std::isfinite(*v)) return *v;
-  return nullptr;
-}
 
 nlohmann::json PrecisionCountsJson(const PrecisionCounts& c) {
   nlohmann::json j;
