@@ -230,7 +230,12 @@ bool CertifyPositiveDefinite(const Mat& M, Mat& W, Scalars& s) {
 class MultiprecisionCareSolver::Impl {
  public:
   Impl(Index n, Index m)
-      : n_(n), m_(m), N_(n * (n + 1) / 2), q_exp_(Eigen::VectorXi::Zero(n)), s_(8) {}
+      : n_(n),
+        m_(m),
+        N_(n * (n + 1) / 2),
+        q_exp_(Eigen::VectorXi::Zero(n)),
+        zero_exponents_(Eigen::VectorXi::Zero(n)),
+        s_(8) {}
 
   const MultiprecisionCareSummary& Solve(const Eigen::Ref<const Eigen::MatrixXd>& A,
                                          const Eigen::Ref<const Eigen::MatrixXd>& B,
@@ -787,8 +792,10 @@ class MultiprecisionCareSolver::Impl {
   }
 
   Index n_, m_, N_;
-  Eigen::VectorXi
-      q_exp_;  // the weights' exponents of the last solve (the warm starts' coordinates)
+  // The weights' exponents of the last solve (the warm starts' coordinates), and the plain
+  // Solve's (all 0).
+  Eigen::VectorXi q_exp_;
+  const Eigen::VectorXi zero_exponents_;
   Mat A_, Q_, Bm_, F_, T_, Rm_, Pt_, PF_, AtP_, PGP_, Res_, Ac_, M_, W_, L_, rhs_;
   Mat Z_, Zi_, Zlu_, Lhs_, Rhs_;
   Mat Pwarm_, Pprev_, K_;  // the last two certified solutions, newest first
@@ -817,13 +824,7 @@ const MultiprecisionCareSummary& MultiprecisionCareSolver::Solve(
     const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
     const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
     const MultiprecisionCareOptions& options) {
-  options.Validate();
-  const Index n = impl_->n_, m = impl_->m_;
-  internal::RequireSize("A", A, n, n);
-  internal::RequireSize("B", B, n, m);
-  internal::RequireSize("Q", Q, n, n);
-  internal::RequireSize("R", R, m, m);
-  return impl_->Solve(A, B, Q, R, options, Eigen::VectorXi::Zero(n));
+  return Solve(A, B, Q, R, options, impl_->zero_exponents_);
 }
 
 const MultiprecisionCareSummary& MultiprecisionCareSolver::Solve(
