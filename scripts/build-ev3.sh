@@ -44,7 +44,7 @@ flags=(-std=c++20 -O2 -DNDEBUG -march=armv5te -mfloat-abi=soft -ffunction-sectio
        -isystem "$sys/include/arm-linux-gnueabi" -DTOML_HEADER_ONLY=1 -DNFOC_FMT_IMPL=1)
 # What nfoc-ev3 links: the robot, both controllers and their Riccati solvers, the sensors and
 # estimator, the config reader, the sysfs layer and the runtime.
-lib=(src/error.cpp src/twr/parameters.cpp src/twr/model.cpp src/model/saturation.cpp
+lib=(src/error.cpp src/twr/parameters.cpp src/twr/model.cpp src/model/saturation.cpp src/model/scaled_value.cpp
      src/model/linearise.cpp src/model/linear_plant.cpp
      src/riccati/care.cpp src/riccati/care_fixed.cpp src/riccati/care_schur.cpp
      src/riccati/care_slicot.cpp src/riccati/care_multiprecision.cpp src/riccati/dare.cpp
