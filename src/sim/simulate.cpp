@@ -116,34 +116,41 @@ void SimulationOptions::Validate() const {
   internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
-void Rk4Step(const SdcPlant& plant, const Eigen::VectorXd& u, double h, Eigen::VectorXd& x,
-             Eigen::VectorXd& k1, Eigen::VectorXd& k2, Eigen::VectorXd& k3, Eigen::VectorXd& k4,
-             Eigen::VectorXd& xs) {
-  plant.Dynamics(x, u, k1);
+namespace {
+
+// One classical RK4 step of x' = f(x) for f(x, k) writing k = f(x).
+template <typename F>
+void Rk4StepWith(const F& f, double h, Eigen::VectorXd& x, Eigen::VectorXd& k1, Eigen::VectorXd& k2,
+                 Eigen::VectorXd& k3, Eigen::VectorXd& k4, Eigen::VectorXd& xs) {
+  f(x, k1);
   xs = x + 0.5 * h * k1;
-  plant.Dynamics(xs, u, k2);
+  f(xs, k2);
   xs = x + 0.5 * h * k2;
-  plant.Dynamics(xs, u, k3);
+  f(xs, k3);
   xs = x + h * k3;
-  plant.Dynamics(xs, u, k4);
+  f(xs, k4);
   x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
 }
-
-namespace {
 
 // Rk4Step in the scaled coordinates at exponent E (SdcPlant::DynamicsScaled).
 void Rk4StepScaled(const SdcPlant& plant, int exponent, const Eigen::VectorXd& u, double h,
                    Eigen::VectorXd& x, Eigen::VectorXd& k1, Eigen::VectorXd& k2,
                    Eigen::VectorXd& k3, Eigen::VectorXd& k4, Eigen::VectorXd& xs) {
-  plant.DynamicsScaled(x, exponent, u, k1);
-  xs = x + 0.5 * h * k1;
-  plant.DynamicsScaled(xs, exponent, u, k2);
-  xs = x + 0.5 * h * k2;
-  plant.DynamicsScaled(xs, exponent, u, k3);
-  xs = x + h * k3;
-  plant.DynamicsScaled(xs, exponent, u, k4);
-  x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+  Rk4StepWith([&](const Eigen::VectorXd& y,
+                  Eigen::VectorXd& k) { plant.DynamicsScaled(y, exponent, u, k); },
+              h, x, k1, k2, k3, k4, xs);
 }
+
+}  // namespace
+
+void Rk4Step(const SdcPlant& plant, const Eigen::VectorXd& u, double h, Eigen::VectorXd& x,
+             Eigen::VectorXd& k1, Eigen::VectorXd& k2, Eigen::VectorXd& k3, Eigen::VectorXd& k4,
+             Eigen::VectorXd& xs) {
+  Rk4StepWith([&](const Eigen::VectorXd& y, Eigen::VectorXd& k) { plant.Dynamics(y, u, k); }, h, x,
+              k1, k2, k3, k4, xs);
+}
+
+namespace {
 
 // Moves x_i and E by kScaleStep when |x_i| leaves [kScaleDownBelow, kScaleUpAbove] (E > 0 for
 // the lower end): exact, as the scale is a power of two. False when E would pass its maximum.
@@ -257,20 +264,14 @@ class Recorder {
       tr.x.col(k) = x;
       tr.u.col(k) = u;
       if (ext_ >= 0) tr.exponent(k) = exponent;
-      if (exponent == 0)
-        plant_.PhysicalInput(x, u, tr.v.col(k));
-      else
-        plant_.PhysicalInputScaled(x, exponent, u, tr.v.col(k));
+      PhysicalInput(x, u, exponent, tr.v.col(k));
       return;
     }
     SimulationSummary& s = r_.summary;
     s.last_x = x;
     s.last_u = u;
     s.last_exponent = exponent;
-    if (exponent == 0)
-      plant_.PhysicalInput(x, u, s.last_v);
-    else
-      plant_.PhysicalInputScaled(x, exponent, u, s.last_v);
+    PhysicalInput(x, u, exponent, s.last_v);
     for (std::size_t j = 0; j < rows_.size(); ++j) {
       const Eigen::Index i = rows_[j];
       const double a = std::abs(x(i));
@@ -319,6 +320,14 @@ class Recorder {
   }
 
  private:
+  void PhysicalInput(const Eigen::VectorXd& x, const Eigen::VectorXd& u, int exponent,
+                     VecRef v) const {
+    if (exponent == 0)
+      plant_.PhysicalInput(x, u, v);
+    else
+      plant_.PhysicalInputScaled(x, exponent, u, v);
+  }
+
   const SdcPlant& plant_;
   const double dt_;
   const bool full_;
