@@ -67,8 +67,8 @@ void BM_MultiprecisionUpdate(benchmark::State& state) {
 BENCHMARK(BM_MultiprecisionUpdate)->Arg(6)->Arg(20)->Arg(70)->Unit(benchmark::kMicrosecond);
 
 // arg: the working precision [bits]. The x6 = 1e70 update at more precision than it needs: how
-// an update's cost grows with the precision, which past x6 = 1e300 grows by about 7 bits a
-// decade (the windup from 88 deg reaches 1e600 within 0.13 s).
+// an update's cost grows with the precision, which a run past double's range keeps raising
+// (BENCHMARKS.md section 4).
 void BM_MultiprecisionUpdateAtBits(benchmark::State& state) {
   const nfoc::TwrModel model(nfoc::Ev3Spec().Resolve());
   const nfoc::SaturationAugmentedPlant plant(model, 48.0, Eigen::Vector2d(1.0, 1.0));

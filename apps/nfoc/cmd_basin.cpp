@@ -144,7 +144,7 @@ Command AddBasin(CLI::App& app) {
           100.0 * static_cast<double>(map.StableCount()) / static_cast<double>(map.size()),
           group.size(), b.parallel.threads, seconds, fallbacks, o->out,
           figure_problem.empty() ? ", basin.png, basin.svg" : "");
-      if (const std::string n = DescribeNumerics(numerics); !n.empty())
+      if (const std::string n = DescribeRunNumerics(numerics); !n.empty())
         std::cout << "  over the cells' runs: " << n << "\n";
       if (paper)
         std::cout << fmt::format("  the paper's single-angle range, marked: {:.1f} deg\n", *paper);

@@ -225,7 +225,7 @@ Command AddMontecarlo(CLI::App& app) {
         "(Wilson score)\n",
         mc.run.pitch_deg, r.successes, r.runs, r.success_rate, r.ci95.lo, r.ci95.hi);
     std::cout << fmt::format("  nominal robot: {}\n", r.nominal.verdict);
-    if (const std::string n = DescribeNumerics(r.numerics); !n.empty())
+    if (const std::string n = DescribeRunNumerics(r.numerics); !n.empty())
       std::cout << "  over the runs from " << mc.run.pitch_deg << " deg: " << n << "\n";
     if (!r.worst.empty()) {
       std::cout << "  worst cases (unstable first, then the largest criterion margin "

@@ -91,7 +91,7 @@ Command AddRange(CLI::App& app) {
                                fin.dt);
       if (!fin.range.failure_verdict.empty())
         std::cout << "  at the first unstable angle: " << fin.range.failure_verdict << "\n";
-      if (const std::string n = DescribeNumerics(fin.range.numerics); !n.empty())
+      if (const std::string n = DescribeRunNumerics(fin.range.numerics); !n.empty())
         std::cout << "  over the search's runs at this step: " << n << "\n";
       if (!fin.range.stable_above_failure.empty())
         std::cout << fmt::format(

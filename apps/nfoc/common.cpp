@@ -79,13 +79,6 @@ std::uint64_t ParseSeed(const std::string& text) {
   return v;
 }
 
-std::string DescribeNumerics(const RunNumerics& n) {
-  std::string out = n.precision ? DescribePrecisionCounts(*n.precision) : "";
-  if (n.peak_abs_x6)
-    out += fmt::format("{}peak |x6| = {} V", out.empty() ? "" : "; ", n.peak_abs_x6->Format(3));
-  return out;
-}
-
 // [has counts, double updates, max bits, has x6, peak x6's mantissa, pairs, its exponent,
 // (bits, count) * pairs]: every count is below 2^53, so doubles carry them exactly.
 std::vector<double> PackNumerics(const RunNumerics& n) {

@@ -76,8 +76,6 @@ decltype(auto) AsFlags(std::initializer_list<std::pair<const char*, const char*>
 /// a library message) become spaces, so stderr holds exactly one line per error.
 std::string OneLine(std::string text);
 
-/// One line ("updates: ...; peak |x6| = ..."), empty when the runs had neither.
-std::string DescribeNumerics(const RunNumerics& n);
 /// A fixed layout of doubles for gathering over processes, and back.
 std::vector<double> PackNumerics(const RunNumerics& n);
 /// @throws std::runtime_error on a vector PackNumerics did not make.

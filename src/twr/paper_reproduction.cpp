@@ -54,22 +54,22 @@ TwrRunResult RunOne(const TwrScenario& s, double pitch_deg, double dt, double re
 class PrecisionTrace final : public ControllerWrapper {
  public:
   explicit PrecisionTrace(Controller& inner) : ControllerWrapper(inner) {}
-  bool Compute(const ConstVecRef& x, VecRef u) override {
-    const bool ok = inner_.Compute(x, u);
-    bits.push_back(ok ? inner_.last_summary().precision_bits : 0);
-    return ok;
-  }
+  bool Compute(const ConstVecRef& x, VecRef u) override { return Keep(inner_.Compute(x, u)); }
   bool follows_scaled_state() const override { return inner_.follows_scaled_state(); }
   bool ComputeScaled(const ConstVecRef& s, int exponent, VecRef u) override {
-    const bool ok = inner_.ComputeScaled(s, exponent, u);
-    bits.push_back(ok ? inner_.last_summary().precision_bits : 0);
-    return ok;
+    return Keep(inner_.ComputeScaled(s, exponent, u));
   }
   void Reset() override {
     inner_.Reset();
     bits.clear();
   }
   std::vector<int> bits;
+
+ private:
+  bool Keep(bool ok) {
+    bits.push_back(ok ? inner_.last_summary().precision_bits : 0);
+    return ok;
+  }
 };
 
 // t, log10|x6| and the working precision of each update of a saturated NFOC run.

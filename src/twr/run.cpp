@@ -81,10 +81,9 @@ std::optional<double> SettlingTime(const Time& t, const SimulationSummary& s, st
 
 // The sixth state's peak: Simulate's exact one when the plant declares it extended, else the
 // largest |x6| sampled.
-ScaledValue PeakX6(const SdcPlant& plant, const SimulationResult& sim,
-                   const Eigen::Ref<const Eigen::RowVectorXd>& row) {
+ScaledValue PeakX6(const SdcPlant& plant, const SimulationResult& sim, double sampled) {
   if (plant.extended_state() == 5 && sim.peak_abs_extended) return *sim.peak_abs_extended;
-  return {row.cwiseAbs().maxCoeff(), 0};
+  return {sampled, 0};
 }
 
 }  // namespace
@@ -146,7 +145,8 @@ TwrRunResult RunTwr(const SdcPlant& plant, Controller& controller, const TwrRunO
     mt.pitch_settling_time_s = SettlingTime(t, tr.x.row(2).transpose(), completed);
     mt.theta_settling_time_s = SettlingTime(t, tr.x.row(0).transpose(), completed);
     mt.final_state = tr.x.col(tr.size() - 1);
-    if (plant.state_dim() > 5) mt.peak_abs_x6 = PeakX6(plant, result.sim, tr.x.row(5));
+    if (plant.state_dim() > 5)
+      mt.peak_abs_x6 = PeakX6(plant, result.sim, tr.x.row(5).cwiseAbs().maxCoeff());
   } else {
     // The same quantities from the summary (simulate.hpp says why they are the same bits).
     const SimulationSummary& s = result.sim.summary;
@@ -157,8 +157,7 @@ TwrRunResult RunTwr(const SdcPlant& plant, Controller& controller, const TwrRunO
     mt.pitch_settling_time_s = SettlingTime(t, s, 1, 2, completed);
     mt.theta_settling_time_s = SettlingTime(t, s, 0, 0, completed);
     mt.final_state = s.last_x;
-    if (plant.state_dim() > 5)
-      mt.peak_abs_x6 = PeakX6(plant, result.sim, Eigen::RowVectorXd::Constant(1, s.peak_abs_x(5)));
+    if (plant.state_dim() > 5) mt.peak_abs_x6 = PeakX6(plant, result.sim, s.peak_abs_x(5));
   }
   if (mt.pitch_settling_time_s && mt.theta_settling_time_s)
     mt.settling_time_s = std::max(*mt.pitch_settling_time_s, *mt.theta_settling_time_s);

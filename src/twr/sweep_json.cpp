@@ -47,11 +47,7 @@ nlohmann::json TwrRunResultJson(const TwrRunResult& r) {
   for (Eigen::Index i = 0; i < mt.final_state.size(); ++i)
     state.push_back(NumberOrNull(mt.final_state(i)));
   j["final_state"] = state;
-  if (mt.peak_abs_x6) {
-    j["peak_abs_x6"] = NumberOrNull(mt.peak_abs_x6->ToDouble());
-    j["log10_peak_abs_x6"] = mt.peak_abs_x6->Log10Abs();
-  }
-  if (r.precision) j["precision"] = PrecisionCountsJson(*r.precision);
+  j.update(RunNumericsJson(r.numerics()));
   return j;
 }
 
@@ -84,6 +80,13 @@ std::string DescribePrecisionCounts(const PrecisionCounts& c) {
   for (const auto& [bits, count] : c.multiprecision)
     out += fmt::format(", {} at {} bits", count, bits);
   return out + fmt::format("; highest precision {} bits", c.max_bits);
+}
+
+std::string DescribeRunNumerics(const RunNumerics& n) {
+  std::string out = n.precision ? DescribePrecisionCounts(*n.precision) : "";
+  if (n.peak_abs_x6)
+    out += fmt::format("{}peak |x6| = {} V", out.empty() ? "" : "; ", n.peak_abs_x6->Format(3));
+  return out;
 }
 
 nlohmann::json RangeResultJson(const RangeResult& r) {

@@ -40,6 +40,10 @@ std::string TwrRunReport(const TwrRunResult& r);
 /// "updates: N in double, N at B bits, ...; highest precision B bits".
 std::string DescribePrecisionCounts(const PrecisionCounts& c);
 
+/// RunNumericsJson as one line ("updates: ...; peak |x6| = ... V"), empty when the runs had
+/// neither.
+std::string DescribeRunNumerics(const RunNumerics& n);
+
 /// One range search: last_stable_deg, first_unstable_deg (null when absent), failure_verdict,
 /// stable_above_failure_deg, runs (the probes), and RunNumericsJson over the probes.
 nlohmann::json RangeResultJson(const RangeResult& r);
