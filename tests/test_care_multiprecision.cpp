@@ -177,6 +177,37 @@ TEST(MultiprecisionCare, WarmStartIsUsedAndGainIsApplied) {
   EXPECT_NEAR(u(0), -2.0 * mp.K()(0, 0), 4e-16 * std::abs(u(0)));
 }
 
+TEST(MultiprecisionCare, ACallersScaledStartIsTriedFirst) {
+  // x = D z with D = diag(1e-30, 1) maps the double integrator's CARE (A, B, Q) onto
+  // (D^-1 A D, D^-1 B, D Q D), whose solution is D P D: the move the unwinding makes in one step.
+  // From the scaled last solution the start is exact to the working precision; from the last
+  // solution unscaled it is 60 decades off in P_11.
+  MatrixXd A = MatrixXd::Zero(2, 2), B = MatrixXd::Zero(2, 1);
+  A(0, 1) = 1.0;
+  B(1, 0) = 1.0;
+  const MatrixXd Q = MatrixXd::Identity(2, 2), R = MatrixXd::Identity(1, 1);
+  const Eigen::Vector2d d(1e-30, 1.0);
+  const MatrixXd A2 = d.cwiseInverse().asDiagonal() * A * d.asDiagonal(),
+                 B2 = d.cwiseInverse().asDiagonal() * B, Q2 = d.asDiagonal() * Q * d.asDiagonal();
+  MultiprecisionCareSolver scaled(2, 1), plain(2, 1);
+  ASSERT_TRUE(scaled.Solve(A, B, Q, R, {}).IsUsable());
+  ASSERT_TRUE(plain.Solve(A, B, Q, R, {}).IsUsable());
+  const MatrixXd P = scaled.P();
+  scaled.SetStartScaling(d);
+  const MultiprecisionCareSummary s = scaled.Solve(A2, B2, Q2, R, {});
+  ASSERT_TRUE(s.IsUsable()) << s.message;
+  EXPECT_TRUE(s.warm_started);
+  EXPECT_LE(s.newton_steps, 2) << "an exact start needs no correction beyond rounding";
+  // P_11 = sqrt(3) 1e-60: relative 1e-15 for the rounding of D P D (d is itself rounded).
+  EXPECT_NEAR(scaled.P()(0, 0), 1e-60 * P(0, 0), 1e-15 * 1e-60 * P(0, 0));
+  const MultiprecisionCareSummary u = plain.Solve(A2, B2, Q2, R, {});
+  ASSERT_TRUE(u.IsUsable()) << u.message;
+  EXPECT_TRUE(!u.warm_started || u.newton_steps > s.newton_steps)
+      << "the unscaled start should cost more: " << u.newton_steps << " steps";
+  EXPECT_THROW(scaled.SetStartScaling(Eigen::Vector3d(1, 1, 1)), InputError) << "size";
+  EXPECT_THROW(scaled.SetStartScaling(Eigen::Vector2d(0, 1)), InputError) << "zero entry";
+}
+
 TEST(MultiprecisionCare, ASolutionBeyondDoubleRangeIsSaidSoAndItsGainStillApplied) {
   // x' = a x + b u, cost q x^2 + r u^2: p = (a + sqrt(a^2 + q b^2 / r)) r / b^2, about 2e320 with
   // a = q = r = 1, b = 1e-160: beyond double's range, while K = b p / r = 2e160 is not. Found by
@@ -248,6 +279,13 @@ TEST(PrecisionOptions, ParseAndValidate) {
   cap.start_bits = 1024;
   cap.max_bits = 512;
   EXPECT_FALSE(cap.IsValid(nullptr));
+  for (double bound : {0.0, 1.0, -1e-12, std::nan("")}) {
+    PrecisionOptions t;
+    t.residual_tolerance = bound;
+    std::string why;
+    EXPECT_FALSE(t.IsValid(&why)) << bound;
+    EXPECT_NE(why.find("residual_tolerance"), std::string::npos) << why;
+  }
 }
 
 // Section 4.3's saturated NFOC under the printed Q_c at 48 V from 60 deg: x6 winds up past 1e60
@@ -280,18 +318,36 @@ TEST(SaturatedNfoc, FollowsTheWindupAndComesOutStableAtTwoPrecisions) {
 
   // Every multiprecision update at 1024 bits instead of the few hundred auto needs: if the
   // trajectory depended on rounding in the CARE or the gain product, the pitch would move.
+  // Newton stops where the certificate's residual bound holds, so each P also carries an error
+  // of about that bound, which depends on the start and differs between the two runs: first
+  // with a bound tight enough that rounding is what is left, then at the default 1e-12.
+  auto pitch_difference = [](const TwrRunResult& a, const TwrRunResult& b) {
+    EXPECT_EQ(a.sim.trajectory.size(), b.sim.trajectory.size());
+    if (a.sim.trajectory.size() != b.sim.trajectory.size()) return 1.0;
+    return (a.sim.trajectory.x.row(2) - b.sim.trajectory.x.row(2)).cwiseAbs().maxCoeff();
+  };
+  PrecisionOptions tight_low;
+  tight_low.residual_tolerance = 1e-16;
+  PrecisionOptions tight_high = tight_low;
+  tight_high.start_bits = 1024;
+  const TwrRunResult tl = Saturated60(tight_low), th = Saturated60(tight_high);
+  ASSERT_TRUE(tl.stable && th.stable) << tl.verdict << " / " << th.verdict;
+  const double rounding = pitch_difference(tl, th);
   PrecisionOptions high;
   high.start_bits = 1024;
   const TwrRunResult hi = Saturated60(high);
   ASSERT_TRUE(hi.stable) << hi.verdict;
-  ASSERT_EQ(hi.sim.trajectory.size(), low.sim.trajectory.size());
-  const double worst =
-      (hi.sim.trajectory.x.row(2) - low.sim.trajectory.x.row(2)).cwiseAbs().maxCoeff();
-  std::printf("largest pitch difference, auto from 128 bits vs from 1024 bits: %.3e rad\n", worst);
-  // 1e-9 rad: both certify P to a relative residual of 1e-12 at every update, and the x6 loop
-  // amplifies a gain difference by its windup; measured 7.9e-14 rad on this machine, so the
-  // bound leaves room for other libm and compilers.
-  EXPECT_LE(worst, 1e-9);
+  const double tolerance = pitch_difference(low, hi);
+  std::printf(
+      "largest pitch difference, auto from 128 bits vs from 1024 bits: %.3e rad with the "
+      "residual bound 1e-16, %.3e rad with 1e-12\n",
+      rounding, tolerance);
+  // Rounding: measured 1.1e-14 rad on this machine; 1e-11 leaves room for other libm and
+  // compilers while a gain product rounded to double (K ~ 1e60 against x6) would fail it.
+  EXPECT_LE(rounding, 1e-11);
+  // The 1e-12 bound: measured 1.8e-8 rad (a P error of ~1e-12 relative, amplified by the
+  // unwinding's gains); 1e-6 rad is still far below what the figures resolve.
+  EXPECT_LE(tolerance, 1e-6);
 }
 
 TEST(SaturatedNfoc, NearAxisPolesMiscountedByTheSignFunctionDoNotStopTheRun) {

@@ -35,6 +35,8 @@ bool PrecisionOptions::IsValid(std::string* why) const {
     if (start_bits > max_bits)
       return fail(fmt::format("start_bits ({}) exceeds max_bits ({})", start_bits, max_bits));
   }
+  if (residual_tolerance && !(*residual_tolerance > 0.0 && *residual_tolerance < 1.0))
+    return fail(fmt::format("residual_tolerance must be in (0, 1), got {}", *residual_tolerance));
   return true;
 }
 
@@ -385,6 +387,7 @@ const CareSummary& NfocController::UpdateGain(const ConstVecRef& x) {
       ++warm_solves_;
       ++double_updates_;
       mp_active_ = false;
+      NoteExtendedState(x, 0);
       return summary_;
     }
     ++warm_fallbacks_;
@@ -408,7 +411,15 @@ const CareSummary& NfocController::UpdateGain(const ConstVecRef& x) {
   }
   have_previous_P_ = summary_.IsUsable() && internal::AllFinite(ws_.P);
   if (fast_) fast_->Invalidate();  // P came from elsewhere: the factorised operator is stale
+  if (summary_.IsUsable()) NoteExtendedState(x, 0);
   return summary_;
+}
+
+void NfocController::NoteExtendedState(const ConstVecRef& x, int exponent) {
+  if (const Eigen::Index ext = plant_.extended_state(); ext >= 0) {
+    last_ext_ = x(ext);
+    last_ext_exponent_ = exponent;
+  }
 }
 
 namespace {
@@ -430,7 +441,7 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
   if (!mp_active_ && have_double_start) mp_->SetWarmStart(P_before_);
   const bool fixed = precision_.mode == PrecisionMode::kFixed;
   MultiprecisionCareOptions mo;
-  mo.residual_tolerance = warm_.residual_tolerance;
+  mo.residual_tolerance = precision_.residual_tolerance.value_or(warm_.residual_tolerance);
   const int held = fixed ? precision_.bits : (mp_bits_ > 0 ? mp_bits_ : precision_.start_bits);
   mo.bits = held;
   if (!fixed && mp_streak_ >= kTryLowerAfter && held > precision_.start_bits)
@@ -439,7 +450,25 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
   q_exp_.setZero(A_.rows());
   if (exponent != 0)
     for (Eigen::Index i = 0; i < q_exp_.size(); ++i) q_exp_(i) = i == ext ? 0 : -exponent;
-  const MultiprecisionCareSummary* s = &mp_->Solve(A_, B_, Q_, R_, mo, q_exp_);
+  // Past the limit P_pp ~ x6^2 and P_p6 ~ |x6| (model/saturation.hpp: A's x6 column goes as
+  // sat(x6) / x6 = lambda / |x6|, even in x6, so a sign change of x6 alone leaves P as it was;
+  // the starts scale by |ratio|). Where x6 moved by more
+  // than a factor 2 since the warm start (the unwinding shrinks it by decades per step, faster
+  // and faster, which the geometric extrapolation cannot follow) the start scaled by the ratio
+  // is tried first.
+  double ratio = 0.0;
+  if (ext >= 0 && last_ext_ != 0.0 && std::abs(exponent - last_ext_exponent_) < 1000)
+    ratio = std::ldexp(std::abs(x(ext) / last_ext_), exponent - last_ext_exponent_);
+  const bool scale_start = std::isfinite(ratio) && ratio != 0.0 && std::abs(std::log2(ratio)) > 1.0;
+  if (scale_start) {
+    start_scale_.setConstant(A_.rows(), ratio);
+    start_scale_(ext) = 1.0;
+  }
+  auto solve = [&]() -> const MultiprecisionCareSummary* {
+    if (scale_start && mp_->has_warm_start()) mp_->SetStartScaling(start_scale_);
+    return &mp_->Solve(A_, B_, Q_, R_, mo, q_exp_);
+  };
+  const MultiprecisionCareSummary* s = solve();
   // An eigenvalue on the imaginary axis at two precisions in a row is the problem's, not the
   // arithmetic's (B = 0, an unstabilisable mode): raising further would only cost time. Unless
   // a warm start came within the tolerance: the sign function then miscounted eigenvalues
@@ -457,7 +486,7 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
     mo.bits = mo.bits < held ? held
                              : std::min(precision_.max_bits,
                                         RoundUpTo64(std::max(mo.bits + 64, mo.bits * 5 / 4)));
-    s = &mp_->Solve(A_, B_, Q_, R_, mo, q_exp_);
+    s = solve();
     on_axis = axis_verdict(*s) ? on_axis + 1 : 0;
   }
   if (!s->IsUsable() && on_axis >= 2) {  // double's verdict stands, with what was tried
@@ -489,6 +518,7 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
   ++it->second;
   ws_.P = mp_->P();
   ws_.K = mp_->K();
+  NoteExtendedState(x, exponent);
   summary_.status = CareStatus::kSuccess;
   summary_.origin = CareOrigin::kMultiprecision;
   summary_.message.clear();
@@ -525,6 +555,8 @@ PrecisionCounts NfocController::precision_counts() const {
 }
 
 void NfocController::Reset() {
+  last_ext_ = 0.0;
+  last_ext_exponent_ = 0;
   have_previous_P_ = false;
   if (fast_) fast_->Reset();
   mp_active_ = false;

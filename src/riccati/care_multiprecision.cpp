@@ -269,17 +269,32 @@ class MultiprecisionCareSolver::Impl {
     }
 
     std::string why;
+    const bool scaled_start = have_start_scale_;
+    have_start_scale_ = false;
     if (have_warm_) {
-      // The last two solutions extrapolated first: along the windup P's entries grow
-      // geometrically (like x6^2, x6 and 1), and the last P alone is then too small to be
-      // stabilising once x6 doubles in a step.
-      if (have_previous_warm_) {
-        Predict();
-        if (Newton(o, why)) {
+      if (scaled_start) {
+        // At least one step: the scaled start is exact only asymptotically, and accepted as it
+        // is it would carry its own error up to the tolerance (the windup then amplifies it in
+        // the trajectory); one quadratic step squares it.
+        ScaledStart();
+        if (Newton(o, why, 1)) {
           sum.warm_started = true;
           return Accept();
         }
-        why = "from the extrapolated start: " + why;
+        why = "from the caller's scaled start: " + why;
+      }
+      // The last two solutions extrapolated next: along the windup P's entries grow
+      // geometrically (like x6^2, x6 and 1), and the last P alone is then too small to be
+      // stabilising once x6 doubles in a step.
+      if (have_previous_warm_) {
+        std::string predicted;
+        Predict();
+        if (Newton(o, predicted)) {
+          sum.warm_started = true;
+          return Accept();
+        }
+        why +=
+            (why.empty() ? "" : "; ") + fmt::format("from the extrapolated start: {}", predicted);
       }
       Copy(Pt_, Pwarm_);
       std::string plain;
@@ -315,7 +330,18 @@ class MultiprecisionCareSolver::Impl {
     q_exp_.setZero();
   }
 
+  void SetStartScaling(const Eigen::Ref<const Eigen::VectorXd>& d) {
+    if (d.size() != n_)
+      throw InputError("d", fmt::format("has {} entries for {} states", d.size(), n_));
+    for (Index i = 0; i < n_; ++i)
+      if (!std::isfinite(d(i)) || d(i) == 0.0)
+        throw InputError("d", fmt::format("entry {} is {}, not finite and nonzero", i, d(i)));
+    start_scale_ = d;
+    have_start_scale_ = true;
+  }
+
   void Reset() {
+    have_start_scale_ = false;
     have_warm_ = have_previous_warm_ = false;
     q_exp_.setZero();
   }
@@ -486,9 +512,9 @@ class MultiprecisionCareSolver::Impl {
     return CertifyPositiveDefinite(AtP_, W_, s_);
   }
 
-  // Newton-Kleinman from Pt_ until the certificate holds. Stops when the residual no longer
-  // falls (the working precision's floor) or after max_newton_steps.
-  bool Newton(const MultiprecisionCareOptions& o, std::string& why) {
+  // Newton-Kleinman from Pt_ until the certificate holds, after at least min_steps steps. Stops
+  // when the residual no longer falls (the working precision's floor) or after max_newton_steps.
+  bool Newton(const MultiprecisionCareOptions& o, std::string& why, int min_steps = 0) {
     double last = Residual();
     double best = last;
     int stalled = 0;
@@ -500,7 +526,7 @@ class MultiprecisionCareSolver::Impl {
       }
       ClosedLoop();
       summary_.relative_residual = last;
-      if (last <= o.residual_tolerance) {
+      if (last <= o.residual_tolerance && step >= min_steps) {
         if (Certified()) return true;
         // At the floor a further step rarely helps; two are allowed before giving up.
         if (++below_tolerance_steps > 2) {
@@ -754,6 +780,17 @@ class MultiprecisionCareSolver::Impl {
     }
   }
 
+  // Pt_ = D Pwarm_ D, D = diag(start_scale_).
+  void ScaledStart() {
+    for (Index j = 0; j < n_; ++j)
+      for (Index i = 0; i <= j; ++i) {
+        mpfr_mul_d(Pt_(i, j), Pwarm_(i, j), start_scale_(i), kRnd);
+        mpfr_mul_d(Pt_(i, j), Pt_(i, j), start_scale_(j), kRnd);
+      }
+    for (Index j = 0; j < n_; ++j)
+      for (Index i = j + 1; i < n_; ++i) mpfr_set(Pt_(i, j), Pt_(j, i), kRnd);
+  }
+
   // Pt_ from the last two solutions, entry by entry: P1 (P1 / P0) where both have one sign and
   // the ratio is within [1/16, 16] (a geometric trend), else P1.
   void Predict() {
@@ -806,6 +843,8 @@ class MultiprecisionCareSolver::Impl {
   bool p_definite_ = false;  // the last certificate's P > 0 test
   bool have_warm_ = false;
   bool have_previous_warm_ = false;
+  bool have_start_scale_ = false;  // SetStartScaling's, for the next Solve only
+  Eigen::VectorXd start_scale_;
   Eigen::MatrixXd P_d_, K_d_;
   MultiprecisionCareSummary summary_;
 
@@ -851,6 +890,9 @@ const MultiprecisionCareSummary& MultiprecisionCareSolver::Solve(
 
 void MultiprecisionCareSolver::SetWarmStart(const Eigen::Ref<const Eigen::MatrixXd>& P) {
   impl_->SetWarmStart(P);
+}
+void MultiprecisionCareSolver::SetStartScaling(const Eigen::Ref<const Eigen::VectorXd>& d) {
+  impl_->SetStartScaling(d);
 }
 void MultiprecisionCareSolver::Reset() {
   impl_->Reset();

@@ -3,6 +3,7 @@
 // A(x), B(x) (and Q(x), R(x)) at the current state, solve the CARE, apply u = -R^-1 B' P x.
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -55,6 +56,11 @@ struct PrecisionOptions {
   int bits = 256;        ///< kFixed: the working precision [bits]
   int start_bits = 128;  ///< kAuto: the first precision tried after double fails
   int max_bits = 4096;   ///< kAuto: the cap; beyond it the update fails as kPrecisionExhausted
+  /// The multiprecision certificate's bound on the relative residual, in (0, 1); absent,
+  /// WarmStartOptions::residual_tolerance (1e-12). Newton stops once it holds, so P carries an
+  /// error of about this size that the wound-up loop amplifies in the trajectory (1e-12 moves
+  /// the pitch by ~1e-8 rad between runs that took different starts; tighter isolates rounding).
+  std::optional<double> residual_tolerance;
   /// Bits within [MultiprecisionCareOptions::kMinBits, kMaxBits], start_bits <= max_bits.
   bool IsValid(std::string* why) const;
   /// @throws InputError("precision", why) when !IsValid(&why).
@@ -176,6 +182,12 @@ class NfocController final : public Controller {
   bool TryFixedSizeUpdate();
   void CertifiedSummary(double residual, int steps);
   void MultiprecisionUpdate(const ConstVecRef& x, bool have_double_start, int exponent = 0);
+  // x6 (the extended state) at the last usable update, as mantissa and binary exponent: the
+  // multiprecision warm start is scaled by how far it moved since.
+  double last_ext_ = 0.0;
+  int last_ext_exponent_ = 0;
+  void NoteExtendedState(const ConstVecRef& x, int exponent);
+  Eigen::VectorXd start_scale_;
   Eigen::VectorXd x_schedule_;  // ComputeScaled's state as the weight schedule sees it
   Eigen::VectorXi q_exp_;       // the weights' exponents of the scaled coordinates
 };

@@ -101,6 +101,13 @@ class MultiprecisionCareSolver {
   /// solution at a nearby state) instead of the last certified P.
   void SetWarmStart(const Eigen::Ref<const Eigen::MatrixXd>& P);
   /// (@p P is taken to be in the coordinates of exponents 0.)
+  /// The next Solve (only) first tries D P D from the last certified P, D = diag(@p d) (n finite
+  /// nonzero entries, in the coordinates of that Solve's exponents): the caller's knowledge of
+  /// how the solution moves with the state where a geometric extrapolation of the last two
+  /// cannot follow (SaturationAugmentedPlant past the limit: P_pp ~ x6^2, P_p6 ~ x6, P_66 ~ 1,
+  /// so d = x6 ratio on the physical states and 1 on x6). The certificate decides, as for every
+  /// start; the other starts follow when it fails.
+  void SetStartScaling(const Eigen::Ref<const Eigen::VectorXd>& d);
   /// Forgets the warm start: the next Solve uses the sign function.
   void Reset();
   bool has_warm_start() const;
