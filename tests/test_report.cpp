@@ -68,6 +68,16 @@ ReportInput Fake() {
   return in;
 }
 
+TEST(Report, GivesTheTimeOfEachSectionWhereItWasMeasured) {
+  ReportInput in = Fake();
+  EXPECT_NE(ReportMarkdown(in).find("--quick` in 12 s."), std::string::npos) << "none measured";
+  in.section_seconds = {{"gains", 0.4}, {"range searches", 11.6}};
+  const std::string expected = "in 12 s (gains 0 s, range searches 12 s).";
+  EXPECT_NE(ReportMarkdown(in).find(expected), std::string::npos) << ReportMarkdown(in);
+  EXPECT_NE(ReportHtml(in).find("</code> in 12 s (gains 0 s, range searches 12 s)."),
+            std::string::npos);
+}
+
 TEST(ReportOutcome, StableLowerCaseNames) {
   EXPECT_STREQ(ToString(ClaimOutcome::kMatches), "matches");
   EXPECT_STREQ(ToString(ClaimOutcome::kDiffers), "differs");

@@ -1,6 +1,7 @@
 #include "nfoc/twr/paper_reproduction.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -548,6 +549,13 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
   fs::create_directories(o.out_dir, ec);
   if (ec) throw InputError("--out", fmt::format("cannot create '{}': {}", o.out_dir, ec.message()));
   ReproduceReport rep;
+  auto lap_start = t0;
+  auto lap = [&](std::string name) {
+    const auto now = std::chrono::steady_clock::now();
+    rep.section_seconds.emplace_back(std::move(name),
+                                     std::chrono::duration<double>(now - lap_start).count());
+    lap_start = now;
+  };
   FigureWriter fig(o.out_dir, rep);
   const TwrModel model(Ev3Spec().Resolve());
   const auto nfoc = Scenario(ControllerKind::kNfoc);
@@ -622,6 +630,8 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
     rep.claims.back().figures = {"table41"};
   }
 
+  lap("gains");
+
   // Time series and peaks (Section 4.2).
   const double fine = 1e-4;
   {
@@ -688,6 +698,8 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
     fig.TimeSeries("fig14", "Figure 14: NFOC from 65.8 deg", {{"NFOC", RunOne(nfoc, 65.8, fine)}});
   }
 
+  lap("Section 4.2's runs");
+
   // Saturated and uncertain runs (Section 4.3). RK4 needs dt < ~4e-4 s here: the augmented loop
   // has a pole near -sqrt(q66 / R_a) ~ -6.8e3 rad/s.
   const double sat_dt = 1e-4;
@@ -709,19 +721,40 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
   };
   const auto nfoc48f = capped(nfoc48, figure_cap), nfoc48uf = capped(nfoc48u, figure_cap);
   // Figure 19's run, and the 60 deg one, traced: log10|x6| and the precision of each update.
-  std::vector<Series> windup_runs;
-  std::vector<std::vector<int>> windup_bits;
-  for (double pitch : {88.0, 60.0}) {
-    CareSummary why;
-    auto e = TwrExperiment::Build(nfoc48f, &why);
-    if (!e) throw InputError("design", why.BriefReport());
-    PrecisionTrace trace(e->controller());
-    TwrRunOptions ro;
-    ro.pitch_deg = pitch;
-    ro.sim.dt = sat_dt;
-    windup_runs.push_back(
-        {fmt::format("NFOC 48 V from {:g} deg", pitch), RunTwr(e->plant(), trace, ro)});
-    windup_bits.push_back(trace.bits);
+  // With Figures 20-22's runs, side by side: the 88 and 77.6 deg runs cost a minute each.
+  const std::array<double, 2> windup_pitch = {88.0, 60.0};
+  std::vector<Series> windup_runs(windup_pitch.size());
+  std::vector<std::vector<int>> windup_bits(windup_pitch.size());
+  std::array<TwrRunResult, 5> later;  // Figure 20's NFOC and LOC, 21's, then 22's NFOC
+  {
+    auto traced = [&](std::size_t i) {
+      CareSummary why;
+      auto e = TwrExperiment::Build(nfoc48f, &why);
+      if (!e) throw InputError("design", why.BriefReport());
+      PrecisionTrace trace(e->controller());
+      TwrRunOptions ro;
+      ro.pitch_deg = windup_pitch[i];
+      ro.sim.dt = sat_dt;
+      windup_runs[i] = {fmt::format("NFOC 48 V from {:g} deg", windup_pitch[i]),
+                        RunTwr(e->plant(), trace, ro)};
+      windup_bits[i] = trace.bits;
+    };
+    const std::array<std::pair<const TwrScenario*, double>, 5> runs = {
+        {{&nfoc48f, 56.3}, {&loc48, 56.3}, {&nfoc48uf, 36.4}, {&loc48u, 36.4}, {&nfoc48uf, 77.6}}};
+    ParallelOptions side;
+    side.threads = o.threads;
+    // The longest first, so that they do not end up last on one worker.
+    const std::array<std::size_t, 7> order = {0, 6, 1, 2, 3, 4, 5};
+    ParallelFor(
+        order.size(),
+        [&](std::size_t k, unsigned) {
+          const std::size_t j = order[k];
+          if (j < windup_pitch.size())
+            traced(j);
+          else
+            later[j - 2] = RunOne(*runs[j - 2].first, runs[j - 2].second, sat_dt);
+        },
+        side);
   }
   fig.TimeSeries("fig19", "Figure 19: NFOC at 48 V from 88.0 deg (Q_c printed)",
                  {{"NFOC 48 V", windup_runs[0].run}});
@@ -744,6 +777,7 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
     body += "unset multiplot\n";
     fig.Render(body, "fig19x6", 1000, 700);
   }
+  lap("Section 4.3's runs");
   // How much the windup's path owes to the step and to the precision, from 60 deg (where it
   // recovers): the control is held over each RK4 step, an O(dt) error that the windup's rates
   // (log|x6| changes at some 2000 /s) make visible; the adaptive integrator evaluates the control
@@ -863,14 +897,13 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
     c.figures = {"fig19dt", "fig19x6"};
     rep.claims.push_back(std::move(c));
   }
+  lap("the windup's step ladder");
   fig.TimeSeries("fig20", "Figure 20: LOC and NFOC at 48 V from 56.3 deg",
-                 {{"NFOC 48 V", RunOne(nfoc48f, 56.3, sat_dt)},
-                  {"LOC 48 V (augmented)", RunOne(loc48, 56.3, sat_dt)}});
+                 {{"NFOC 48 V", later[0]}, {"LOC 48 V (augmented)", later[1]}});
   fig.TimeSeries("fig21", "Figure 21: uncertain robot at 48 V from 36.4 deg",
-                 {{"NFOC", RunOne(nfoc48uf, 36.4, sat_dt)},
-                  {"LOC (augmented)", RunOne(loc48u, 36.4, sat_dt)}});
+                 {{"NFOC", later[2]}, {"LOC (augmented)", later[3]}});
   fig.TimeSeries("fig22", "Figure 22: uncertain robot, NFOC at 48 V from 77.6 deg",
-                 {{"NFOC", RunOne(nfoc48uf, 77.6, sat_dt)}});
+                 {{"NFOC", later[4]}});
 
   // The range searches through the windup: one step, the coarsest RK4 allows here, and a lower
   // precision cap than the figures', so that a search of some 40 runs fits the report's budget.
@@ -921,10 +954,15 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
       ranges.size(),
       [&](std::size_t i, unsigned) { range_claims[i] = MeasureRange(ranges[i], one); }, outer);
   rep.claims.insert(rep.claims.end(), range_claims.begin(), range_claims.end());
+  lap("range searches");
   // Right after the uncertain-robot ranges: each run in parallel inside, so one after the other.
   rep.claims.push_back(MeasureMonteCarlo(ControllerKind::kLoc, 36.4, o));
   rep.claims.push_back(MeasureMonteCarlo(ControllerKind::kNfoc, 77.6, o));
-  MeasureSdcFamilies(rep, o, MeasureAgainstBound(rep, o));
+  lap("Monte Carlo");
+  const std::vector<BoundComparisonRow> bounds = MeasureAgainstBound(rep, o);
+  lap("bound comparison");
+  MeasureSdcFamilies(rep, o, bounds);
+  lap("SDC search");
   {
     internal::RealEv3Section ev3 = internal::MeasureRealEv3(o);
     rep.claims.insert(rep.claims.end(), ev3.claims.begin(), ev3.claims.end());
@@ -932,10 +970,12 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
     for (const auto& f : ev3.figures) fig.Render(f.gnuplot, f.name, f.width, f.height);
   }
 
+  lap("real EV3");
   for (const auto& extra : o.extra_figures)
     for (const auto& f : extra(o.out_dir)) rep.figures.push_back(f);
   for (const auto& extra : o.extra_claims)
     for (auto& c : extra()) rep.claims.push_back(std::move(c));
+  if (!o.extra_figures.empty() || !o.extra_claims.empty()) lap("the caller's figures");
 
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   WriteReport(o.out_dir, MakeReportInput(rep, o.quick));

@@ -4,6 +4,7 @@
 #include <functional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace nfoc {
@@ -72,6 +73,8 @@ struct ReproduceReport {
   std::vector<std::string> warnings;  ///< figures that could not be drawn, with the cause
   std::vector<ReportTable> tables;    ///< our own sections after the claims
   double seconds = 0.0;
+  /// Wall time by part of the run, in order (they add up to seconds, less the report's writing).
+  std::vector<std::pair<std::string, double>> section_seconds;
 };
 
 /// Runs everything and writes out_dir/README.md, out_dir/index.html, out_dir/claims.json and the
