@@ -180,6 +180,10 @@ TEST(RecoveryBound, NoControllerBeatsTheBound) {
     ASSERT_TRUE(r.bound_deg) << r.bound_status;
     ASSERT_EQ(r.entries.size(), 4u);
     for (const BoundComparisonEntry& e : r.entries) {
+      // The scan ends range_margin_deg past the bound (8.3 V: some 21 deg), not at range_hi_deg.
+      EXPECT_DOUBLE_EQ(e.hi_deg, *r.bound_deg + o.range_margin_deg) << e.controller;
+      ASSERT_FALSE(e.range.probes.empty()) << e.controller;
+      for (const RangeProbe& p : e.range.probes) EXPECT_LE(p.pitch_deg, e.hi_deg) << e.controller;
       ASSERT_TRUE(e.range.last_stable_deg) << e.controller;
       EXPECT_LE(*e.range.last_stable_deg,
                 *r.bound_deg + o.bound_resolution_deg + o.range_resolution_deg)

@@ -177,6 +177,11 @@ TEST(OptionsContract, RobotOptions) {
   BoundComparisonOptions comparison;
   comparison.limits_V.clear();
   ExpectContract(comparison, "limits_V", "limits_V: needs at least one limit");
+  BoundComparisonOptions margin;
+  margin.range_margin_deg = 0.0;
+  std::string margin_why;
+  ASSERT_FALSE(margin.IsValid(&margin_why));
+  ExpectContract(margin, "range_margin_deg", margin_why);
 
   ParameterSpread spread;
   spread.percent[0] = 100.0;

@@ -1,5 +1,6 @@
 #include "nfoc/twr/bound_comparison.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -26,6 +27,7 @@ bool BoundComparisonOptions::IsValid(std::string* why) const {
     if (FieldError e = internal::CheckPositive("range_scan_step_deg", range_scan_step_deg))
       return e;
     if (FieldError e = internal::CheckPositive("range_hi_deg", range_hi_deg)) return e;
+    if (FieldError e = internal::CheckPositive("range_margin_deg", range_margin_deg)) return e;
     if (FieldError e = internal::CheckPositive("dt", dt)) return e;
     if (FieldError e = internal::CheckPositive("saturated_nfoc_dt", saturated_nfoc_dt)) return e;
     return {};
@@ -84,8 +86,11 @@ BoundComparison CompareWithBound(const BoundComparisonOptions& o) {
       row.minimum_time_s = r.search.minimum_time->time;
     c.rows.push_back(row);
     const int bits = o.nfoc_max_bits;
+    const double hi = row.bound_deg && !row.bound_is_lower_estimate
+                          ? std::min(o.range_hi_deg, *row.bound_deg + o.range_margin_deg)
+                          : o.range_hi_deg;
     auto add = [&](std::string name, TwrScenario s, double dt) {
-      jobs.push_back({i, {std::move(name), std::move(s), dt, {}, {}}});
+      jobs.push_back({i, {std::move(name), std::move(s), dt, hi, {}, {}}});
     };
     if (lambda) {
       add("NFOC, Q_c printed",
@@ -124,7 +129,7 @@ BoundComparison CompareWithBound(const BoundComparisonOptions& o) {
       [&](std::size_t j, unsigned) {
         BoundComparisonEntry& e = jobs[j].entry;
         RangeSearchOptions search;
-        search.hi_deg = o.range_hi_deg;
+        search.hi_deg = e.hi_deg;
         search.resolution_deg = o.range_resolution_deg;
         search.scan_step_deg = o.range_scan_step_deg;
         e.range = FindStabilisationLimitSerial(e.scenario, e.dt, search);

@@ -382,12 +382,15 @@ std::vector<BoundComparisonRow> MeasureAgainstBound(ReproduceReport& rep,
       "|v1| = |v2| <= lambda reaches the box |x2| <= {:g} deg/s, |x3| <= {:g} deg, |x4| <= {:g} "
       "deg/s within {:g} s (IPOPT on an RK4 transcription, {} intervals; bisection to {:g} deg); "
       "`nfoc bound --saturation V`. Ranges: `nfoc range` at dt {:g} s (saturated NFOC {:g} s, "
-      "multiprecision capped at {} bits), resolution {:g} deg, scan every {:g} deg to {:g} deg; "
+      "multiprecision capped at {} bits), resolution {:g} deg, scan every {:g} deg to {:g} deg "
+      "past "
+      "the bound (at most {:g} deg: no controller is stable beyond the physical bound, and the "
+      "margin would show one that beats a wrong bound); "
       "share = range / bound. This section took {:.0f} s.{}",
       c.bound_options.box.wheel_rate_deg_s, c.bound_options.box.pitch_deg,
       c.bound_options.box.pitch_rate_deg_s, c.bound_options.horizon_s, c.bound_options.intervals,
       b.bound_resolution_deg, b.dt, b.saturated_nfoc_dt, b.nfoc_max_bits, b.range_resolution_deg,
-      b.range_scan_step_deg, b.range_hi_deg, seconds,
+      b.range_scan_step_deg, b.range_margin_deg, b.range_hi_deg, seconds,
       o.quick
           ? " --quick: 8.3 V, 48 V and unlimited only, coarse resolutions and the saturated "
             "NFOC at dt 1e-3 s (the full report: 6.5, 8.3, 12, 24, 48 V and unlimited, 0.01 deg "
@@ -809,20 +812,28 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
       ladder.push_back({"adaptive (control evaluated continuously)", {}});
       names.push_back("adaptive");
     }
-    // The same run at a fixed precision far above what auto chooses: rounding's share.
-    TwrScenario fixed = nfoc48;
+    // The same run at a fixed precision far above what auto chooses, against auto, both with
+    // the certificate's residual bound at 1e-16: rounding's share. Newton stops once the bound
+    // holds, so at the default 1e-12 each P also carries an error of that size, which depends
+    // on the start: the ladder's own run against the tight auto one is that share.
+    constexpr double kTightResidual = 1e-16;
+    TwrScenario fixed = nfoc48, tight = nfoc48;
     fixed.precision.mode = PrecisionMode::kFixed;
     fixed.precision.bits = o.quick ? 512 : 1024;
+    fixed.precision.residual_tolerance = kTightResidual;
+    tight.precision.residual_tolerance = kTightResidual;
     const double rounding_dt = o.quick ? 2.5e-4 : 1e-4;
-    TwrRunResult at_fixed;
+    TwrRunResult at_fixed, at_tight;
     // Independent runs, each on its own experiment: side by side, the same results.
     ParallelOptions side;
     side.threads = o.threads;
     ParallelFor(
-        ladder.size() + 1,
+        ladder.size() + 2,
         [&](std::size_t i, unsigned) {
           if (i == ladder.size())
             at_fixed = run(fixed, rounding_dt, Integrator::kRk4);
+          else if (i == ladder.size() + 1)
+            at_tight = run(tight, rounding_dt, Integrator::kRk4);
           else if (i < steps.size())
             ladder[i].run = run(nfoc48, steps[i], Integrator::kRk4);
           else
@@ -866,8 +877,9 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
       return x.run.sim.trajectory.size() > 1 &&
              std::abs(x.run.sim.trajectory.t(1) - rounding_dt) < 1e-12;
     });
-    const double rounding = same_dt == ladder.end() ? std::numeric_limits<double>::quiet_NaN()
-                                                    : max_pitch_difference(same_dt->run, at_fixed);
+    const double rounding = max_pitch_difference(at_tight, at_fixed);
+    const double tolerance = same_dt == ladder.end() ? std::numeric_limits<double>::quiet_NaN()
+                                                     : max_pitch_difference(same_dt->run, at_tight);
     std::vector<Series> shown = ladder;
     fig.TimeSeries("fig19dt", "Beside Figure 19: NFOC at 48 V from 60 deg at several steps", shown);
     Claim c;
@@ -878,18 +890,22 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
         "no step)";
     c.paper = "not stated";
     c.ours = fmt::format(
-        "from 60 deg, the largest pitch difference over {:g} s: {}; auto precision against a "
-        "fixed {} bits at dt {:g}: {:.3g} deg; every run {}",
-        duration, diffs, fixed.precision.bits, rounding_dt, rounding,
-        all_stable ? "stable" : "NOT all stable (see the figure)");
+        "from 60 deg, the largest pitch difference over {:g} s: {}; at dt {:g}, auto precision "
+        "against a fixed {} bits, both certified to a relative residual of {:g}: {:.3g} deg "
+        "(rounding); the default bound 1e-12 against {:g}, both auto: {:.3g} deg; every run {}",
+        duration, diffs, rounding_dt, fixed.precision.bits, kTightResidual, rounding,
+        kTightResidual, tolerance, all_stable ? "stable" : "NOT all stable (see the figure)");
     c.settings = fmt::format("{}; RK4 steps {}{}", nfoc48.Describe(), fmt::join(steps, ", "),
                              o.quick ? "" : ", and the adaptive integrator (outputs every 1e-4 s)");
     const bool rounding_negligible = rounding < 1e-6;
     c.verdict = fmt::format(
-        "ours: the rounding's share is {} ({:.3g} deg). Holding the control over a step is a "
-        "first-order error; the differences between successive steps shrink by {} per rung{}. "
-        "The ranges count outcomes (stable or not), and their step ladders settle those",
-        rounding_negligible ? "negligible" : "NOT negligible", rounding, fmt::join(ratios, ", "),
+        "ours: the rounding's share is {} ({:.3g} deg), the certificate's bound's {:.3g} deg (each "
+        "P is certified only to it, from starts that differ between runs). Holding the control "
+        "over a step is a first-order error; the differences between successive steps shrink "
+        "by {} per rung{}. The ranges count outcomes (stable or not), and their step ladders "
+        "settle those",
+        rounding_negligible ? "negligible" : "NOT negligible", rounding, tolerance,
+        fmt::join(ratios, ", "),
         first_order ? ", close to a first-order error's" : ", NOT as a first-order error would");
     c.reason = first_order ? "the path through the windup converges in dt only at first order"
                            : "the path through the windup does not converge in dt as expected";

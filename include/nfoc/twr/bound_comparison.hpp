@@ -21,7 +21,12 @@ struct BoundComparisonOptions {
   double range_resolution_deg = 0.1;
   double range_scan_step_deg = 2.5;
   double range_hi_deg = 90.0;  ///< the controllers' search end (the paper's ranges are below it)
-  double dt = 1e-3;            ///< RK4 step of LOC and unsaturated NFOC runs [s]
+  /// Where the bound was found (not merely a lower estimate), the controllers' scan ends this
+  /// far past it instead, if that is lower: no controller is stable beyond the physical bound,
+  /// and the margin still shows one that beats a wrong one (an NLP's local optimum). The runs
+  /// above a low limit's bound are most of a search's cost (each winds x6 up to the cap).
+  double range_margin_deg = 10.0;
+  double dt = 1e-3;                   ///< RK4 step of LOC and unsaturated NFOC runs [s]
   double saturated_nfoc_dt = 2.5e-4;  ///< of saturated NFOC (its x6 is stiff) [s]
   /// Cap on the saturated NFOC's multiprecision Riccati updates (the printed reading's windup).
   int nfoc_max_bits = 256;
@@ -37,6 +42,7 @@ struct BoundComparisonEntry {
   std::string controller;  ///< "NFOC, Q_c printed", "LOC, clipped", ...
   TwrScenario scenario;
   double dt = 0.0;
+  double hi_deg = 0.0;  ///< where its scan ended (range_hi_deg, or the bound + range_margin_deg)
   RangeResult range;
   /// range / bound; none without either.
   std::optional<double> share;
