@@ -921,8 +921,9 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
   fig.TimeSeries("fig22", "Figure 22: uncertain robot, NFOC at 48 V from 77.6 deg",
                  {{"NFOC", later[4]}});
 
-  // The range searches through the windup: one step, the coarsest RK4 allows here, and a lower
-  // precision cap than the figures', so that a search of some 40 runs fits the report's budget.
+  // The range searches through the windup: one step, the coarsest RK4 stays stable at (not
+  // the coarsest free of the held step's overshoot in the unwinding, which the note says), and
+  // a lower precision cap than the figures', so that a search of some 40 runs fits the budget.
   const int range_cap = o.quick ? 256 : 1024;
   const auto peak_x6 = [&](std::size_t i) {
     const auto& p = windup_runs[i].run.metrics.peak_abs_x6;
@@ -934,8 +935,11 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
       "range the run goes on in exact scaled coordinates); where double cannot certify an "
       "update the run goes on in MPFR at the precision its certificate needs, about 7 bits per "
       "decade of x6. This search caps that at {} bits and runs at dt = 2.5e-4 s only, so a "
-      "failure may be that cap rather than the robot; `nfoc range --controller nfoc "
-      "--saturation 48 --dt 1e-4` (README) runs it with the default cap",
+      "failure may be that cap rather than the robot. At that step the unwinding is the step's "
+      "too: where dt |w / x6| > 1 the held step takes x6 past zero, and it chatters at +-48 V "
+      "for the whole unwinding (from 69.8 deg, three windups and settled at 3.6 s; at 1e-4 s "
+      "two, no chatter, settled at 1.5 s); `nfoc range --controller nfoc --saturation 48 --dt "
+      "1e-4` (README) runs it with the default cap",
       peak_x6(1), peak_x6(0), figure_cap, range_cap);
   const std::vector<RangeClaim> ranges = {
       {"range-nfoc", "Sec. 4.2", "NFOC stabilisation range", 87.2, nfoc, 1e-3,
