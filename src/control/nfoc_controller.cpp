@@ -452,14 +452,14 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
     for (Eigen::Index i = 0; i < q_exp_.size(); ++i) q_exp_(i) = i == ext ? 0 : -exponent;
   // Past the limit P_pp ~ x6^2 and P_p6 ~ |x6| (model/saturation.hpp: A's x6 column goes as
   // sat(x6) / x6 = lambda / |x6|, even in x6, so a sign change of x6 alone leaves P as it was;
-  // the starts scale by |ratio|). Where x6 moved by more
-  // than a factor 2 since the warm start (the unwinding shrinks it by decades per step, faster
-  // and faster, which the geometric extrapolation cannot follow) the start scaled by the ratio
-  // is tried first.
+  // the starts scale by |ratio|). Where x6 moved by more than 7 % since the warm start the
+  // start scaled by the ratio is tried first: the unwinding shrinks x6 by decades per step,
+  // faster and faster, and where the held step overshoots, x6 changes sign at every step by a
+  // factor 0.5-0.9 (uncertain robot, 63 deg); neither is a trend the extrapolation follows.
   double ratio = 0.0;
   if (ext >= 0 && last_ext_ != 0.0 && std::abs(exponent - last_ext_exponent_) < 1000)
     ratio = std::ldexp(std::abs(x(ext) / last_ext_), exponent - last_ext_exponent_);
-  const bool scale_start = std::isfinite(ratio) && ratio != 0.0 && std::abs(std::log2(ratio)) > 1.0;
+  const bool scale_start = std::isfinite(ratio) && ratio != 0.0 && std::abs(std::log2(ratio)) > 0.1;
   if (scale_start) {
     start_scale_.setConstant(A_.rows(), ratio);
     start_scale_(ext) = 1.0;
