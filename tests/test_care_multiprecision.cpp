@@ -342,10 +342,10 @@ TEST(SaturatedNfoc, FollowsTheWindupAndComesOutStableAtTwoPrecisions) {
       "largest pitch difference, auto from 128 bits vs from 1024 bits: %.3e rad with the "
       "residual bound 1e-16, %.3e rad with 1e-12\n",
       rounding, tolerance);
-  // Rounding: measured 1.1e-14 rad on this machine; 1e-11 leaves room for other libm and
+  // Rounding: measured 4.3e-14 rad on this machine; 1e-11 leaves room for other libm and
   // compilers while a gain product rounded to double (K ~ 1e60 against x6) would fail it.
   EXPECT_LE(rounding, 1e-11);
-  // The 1e-12 bound: measured 1.8e-8 rad (a P error of ~1e-12 relative, amplified by the
+  // The 1e-12 bound: measured 2.2e-9 rad (a P error of ~1e-12 relative, amplified by the
   // unwinding's gains); 1e-6 rad is still far below what the figures resolve.
   EXPECT_LE(tolerance, 1e-6);
 }
