@@ -454,8 +454,8 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
   // sat(x6) / x6 = lambda / |x6|, even in x6, so a sign change of x6 alone leaves P as it was;
   // the starts scale by |ratio|). Where x6 moved by more than 7 % since the warm start the
   // start scaled by the ratio is tried first: the unwinding shrinks x6 by decades per step,
-  // faster and faster, and where the held step overshoots, x6 changes sign at every step by a
-  // factor 0.5-0.9 (uncertain robot, 63 deg); neither is a trend the extrapolation follows.
+  // faster and faster, and where the held step overshoots, x6 changes sign at every step;
+  // neither is a trend the extrapolation follows.
   double ratio = 0.0;
   if (ext >= 0 && last_ext_ != 0.0 && std::abs(exponent - last_ext_exponent_) < 1000)
     ratio = std::ldexp(std::abs(x(ext) / last_ext_), exponent - last_ext_exponent_);

@@ -58,9 +58,8 @@ struct PrecisionOptions {
   int max_bits = 4096;   ///< kAuto: the cap; beyond it the update fails as kPrecisionExhausted
   /// The multiprecision certificate's bound on the relative residual, in (0, 1); absent,
   /// WarmStartOptions::residual_tolerance (1e-12). Newton stops once it holds, so P carries an
-  /// error of about this size that the wound-up loop amplifies in the trajectory (1e-12 moves
-  /// the pitch by 1e-9 to 1e-8 rad between runs that took different starts; tighter isolates
-  /// rounding).
+  /// error of about this size that the wound-up loop amplifies in the trajectory, differently
+  /// for runs that took different starts; a tighter bound isolates rounding.
   std::optional<double> residual_tolerance;
   /// Bits within [MultiprecisionCareOptions::kMinBits, kMaxBits], start_bits <= max_bits.
   bool IsValid(std::string* why) const;
