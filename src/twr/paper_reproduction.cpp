@@ -724,7 +724,7 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
   };
   const auto nfoc48f = capped(nfoc48, figure_cap), nfoc48uf = capped(nfoc48u, figure_cap);
   // Figure 19's run, and the 60 deg one, traced: log10|x6| and the precision of each update.
-  // With Figures 20-22's runs, side by side: the 88 and 77.6 deg runs cost a minute each.
+  // With Figures 20-22's runs, side by side: the windup runs are the long ones.
   const std::array<double, 2> windup_pitch = {88.0, 60.0};
   std::vector<Series> windup_runs(windup_pitch.size());
   std::vector<std::vector<int>> windup_bits(windup_pitch.size());
