@@ -47,6 +47,10 @@ find_library(SLICOT_LIBRARY NAMES slicot REQUIRED)
 find_path(MPFR_INCLUDE_DIR NAMES mpfr.h REQUIRED)
 find_library(MPFR_LIBRARY NAMES mpfr REQUIRED)
 find_library(GMP_LIBRARY NAMES gmp REQUIRED)
+# MPFI (LGPL-2.1+), intervals on MPFR with outward rounding: the validated enclosure that proves
+# a fall from where a run stopped (twr/fall_certificate.hpp), through Boost.Multiprecision.
+find_path(MPFI_INCLUDE_DIR NAMES mpfi.h REQUIRED)
+find_library(MPFI_LIBRARY NAMES mpfi REQUIRED)
 find_package(Threads REQUIRED)
 # IPOPT (EPL) with its MUMPS (CeCILL-C) solver: the NLPs of the recovery bound
 # (analysis/recovery_bound.hpp). Debian ships no CMake config, only ipopt.pc.
@@ -76,7 +80,7 @@ target_compile_options(nfoc PRIVATE ${NFOC_WARNINGS})
 # Off: the shared libraries, as any other build.
 option(NFOC_LEAN_START "Link static LAPACK/BLAS/SLICOT and libstdc++, header-only fmt/toml++" ON)
 set(NFOC_NUMERIC_LIBS ${IPOPT_LINK_LIBRARIES} ${SLICOT_LIBRARY} ${LAPACK_LIBRARIES} quadmath
-    ${MPFR_LIBRARY} ${GMP_LIBRARY})
+    ${MPFI_LIBRARY} ${MPFR_LIBRARY} ${GMP_LIBRARY})
 # The shared ones, for a consumer that is itself a shared object (the Python module): Debian's
 # libgfortran.a uses a TLS model that cannot go into one. Chosen per consumer by its property
 # NFOC_SHARED_NUMERIC_LIBS, below.
@@ -90,6 +94,7 @@ if(NFOC_LEAN_START)
   find_library(NFOC_SLICOT_A NAMES libslicot.a)
   find_library(NFOC_LAPACK_A NAMES liblapack.a)
   find_library(NFOC_BLAS_A NAMES libblas.a)
+  find_library(NFOC_MPFI_A NAMES libmpfi.a)
   find_library(NFOC_MPFR_A NAMES libmpfr.a)
   find_library(NFOC_GMP_A NAMES libgmp.a)
   # IPOPT's static archive and those of the sequential MUMPS it calls, with SCOTCH's orderings
@@ -105,12 +110,12 @@ if(NFOC_LEAN_START)
       set(NFOC_IPOPT_A_MISSING ${lib})
     endif()
   endforeach()
-  if(NFOC_SLICOT_A AND NFOC_LAPACK_A AND NFOC_BLAS_A AND NFOC_MPFR_A AND NFOC_GMP_A
+  if(NFOC_SLICOT_A AND NFOC_LAPACK_A AND NFOC_BLAS_A AND NFOC_MPFI_A AND NFOC_MPFR_A AND NFOC_GMP_A
      AND NOT NFOC_IPOPT_A_MISSING
      AND IS_ABSOLUTE "${NFOC_GFORTRAN_A}" AND EXISTS "${NFOC_GFORTRAN_A}"
      AND IS_ABSOLUTE "${NFOC_QUADMATH_A}")
     set(NFOC_NUMERIC_LIBS ${NFOC_IPOPT_A} ${NFOC_SLICOT_A} ${NFOC_LAPACK_A} ${NFOC_BLAS_A} ${NFOC_GFORTRAN_A}
-        ${NFOC_QUADMATH_A} ${NFOC_MPFR_A} ${NFOC_GMP_A} m ${CMAKE_DL_LIBS})
+        ${NFOC_QUADMATH_A} ${NFOC_MPFI_A} ${NFOC_MPFR_A} ${NFOC_GMP_A} m ${CMAKE_DL_LIBS})
   else()
     message(STATUS "nfoc: a static archive of SLICOT, LAPACK, BLAS, libgfortran or IPOPT's "
                    "(${NFOC_IPOPT_A_MISSING}) is missing; "
@@ -138,7 +143,7 @@ target_link_libraries(nfoc
   PUBLIC Eigen3::Eigen ${NFOC_FMT} nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE ${NFOC_TOML} $<BUILD_INTERFACE:Boost::boost>
           "$<IF:$<BOOL:$<TARGET_PROPERTY:NFOC_SHARED_NUMERIC_LIBS>>,${NFOC_NUMERIC_SHARED_LIBS},${NFOC_NUMERIC_LIBS}>")
-target_include_directories(nfoc PRIVATE ${MPFR_INCLUDE_DIR})
+target_include_directories(nfoc PRIVATE ${MPFR_INCLUDE_DIR} ${MPFI_INCLUDE_DIR})
 # IPOPT's headers for the one file that solves with it (the others' flags stay as they were).
 set(NFOC_IPOPT_FLAGS ${IPOPT_CFLAGS_OTHER})
 foreach(dir ${IPOPT_INCLUDE_DIRS})

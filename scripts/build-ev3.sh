@@ -5,8 +5,8 @@
 # Then, unless --no-run, runs the unit tests and one emulated-brick balance under qemu-arm.
 #   scripts/build-ev3.sh [--no-run]        (output in build-ev3/; the native build in build/)
 # Only the sources nfoc-ev3 and these tests need are compiled (not the whole library: the
-# experiments, maps and report stay on the PC). The armel static LAPACK, BLAS, SLICOT, MPFR and
-# GMP come from Debian's armel packages, fetched with `apt-get download` and unpacked into
+# experiments, maps and report stay on the PC). The armel static LAPACK, BLAS, SLICOT, MPFI, MPFR
+# and GMP come from Debian's armel packages, fetched with `apt-get download` and unpacked into
 # build-ev3/sysroot (nothing installed for armel: on a machine with security updates the armel
 # and amd64 versions of libc6 differ, and multiarch would refuse or downgrade).
 set -euo pipefail
@@ -21,8 +21,10 @@ command -v "$CXX" >/dev/null || { echo "build-ev3: $CXX not found" >&2; exit 2; 
 mkdir -p "$out/debs" "$out/sysroot" "$out/obj" "$out/include/nfoc"
 
 # armel archives: download once (apt-get download needs armel in dpkg's architectures).
-debs=(liblapack-dev libblas-dev libslicot-dev libmpfr-dev libgmp-dev)
-if [ ! -f "$out/sysroot/.done" ]; then
+debs=(liblapack-dev libblas-dev libslicot-dev libmpfi-dev libmpfr-dev libgmp-dev)
+# The marker names the list, so a sysroot unpacked before a deb joined it is fetched again.
+done_mark="$out/sysroot/.done-$(echo "${debs[*]}" | cksum | cut -d' ' -f1)"
+if [ ! -f "$done_mark" ]; then
   if ! dpkg --print-foreign-architectures | grep -qx armel; then
     SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
     $SUDO dpkg --add-architecture armel
@@ -30,7 +32,7 @@ if [ ! -f "$out/sysroot/.done" ]; then
   fi
   (cd "$out/debs" && apt-get download -qq "${debs[@]/%/:armel}" 2>/dev/null)
   for d in "$out"/debs/*.deb; do dpkg-deb -x "$d" "$out/sysroot"; done
-  touch "$out/sysroot/.done"
+  touch "$done_mark"
 fi
 sys=$out/sysroot/usr
 sed -e 's/@PROJECT_VERSION_MAJOR@/0/;s/@PROJECT_VERSION_MINOR@/0/;s/@PROJECT_VERSION_PATCH@/0/' \
@@ -53,6 +55,7 @@ lib=(src/error.cpp src/twr/parameters.cpp src/twr/model.cpp src/model/saturation
      src/control/discrete_sdre_controller.cpp src/twr/measured_controller.cpp
      src/twr/ev3_sensors.cpp src/twr/sensed_controller.cpp
      src/sim/simulate.cpp src/sim/run_numerics.cpp src/twr/run.cpp src/twr/scenario.cpp
+     src/twr/fall_certificate.cpp
      src/twr/config.cpp src/io/text_file.cpp src/io/fmt_impl.cpp src/ev3/sysfs.cpp src/ev3/runtime.cpp
      src/ev3/gain_table.cpp)
 app=(apps/nfoc-ev3/main.cpp apps/nfoc/common.cpp apps/nfoc/scenario_options.cpp)
@@ -93,7 +96,8 @@ rm -f "$out/libnfoc-ev3.a"
 arm-linux-gnueabi-ar rcs "$out/libnfoc-ev3.a" "${libobjs[@]}"
 numeric=("$sys/lib/arm-linux-gnueabi/libslicot.a" "$sys/lib/arm-linux-gnueabi/lapack/liblapack.a"
          "$sys/lib/arm-linux-gnueabi/blas/libblas.a" "$($CXX -print-file-name=libgfortran.a)"
-         "$sys/lib/arm-linux-gnueabi/libmpfr.a" "$sys/lib/arm-linux-gnueabi/libgmp.a")
+         "$sys/lib/arm-linux-gnueabi/libmpfi.a" "$sys/lib/arm-linux-gnueabi/libmpfr.a"
+         "$sys/lib/arm-linux-gnueabi/libgmp.a")
 link=(-static -Wl,--gc-sections -march=armv5te -mfloat-abi=soft)
 appobjs=()
 for s in "${app[@]}"; do appobjs+=("$out/obj/${s//\//_}.o"); done

@@ -8,7 +8,7 @@ gcc_major=${gcc_major:-12}  # Debian 12's, where g++ is still to be installed
 pkgs=(g++ cmake make pkg-config
       libeigen3-dev liblapack-dev libblas-dev libslicot-dev
       libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev libboost-dev
-      libmpfr-dev libgmp-dev
+      libmpfr-dev libgmp-dev libmpfi-dev
       googletest libgtest-dev libbenchmark-dev gnuplot-nox
       libopenmpi-dev openmpi-bin  # optional for the build, needed for the 2-rank basin test
       # IPOPT for `nfoc bound`'s NLPs; SCOTCH, zlib, bzip2, xz for its MUMPS's static archives

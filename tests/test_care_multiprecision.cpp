@@ -234,7 +234,7 @@ TEST(MultiprecisionCare, ASolutionBeyondDoubleRangeIsSaidSoAndItsGainStillApplie
 TEST(MultiprecisionCare, OptionsAreValidated) {
   MultiprecisionCareSolver mp(1, 1);
   const MatrixXd I = MatrixXd::Identity(1, 1);
-  for (int bits : {63, 16385}) {
+  for (int bits : {63, 65537}) {
     MultiprecisionCareOptions o;
     o.bits = bits;
     std::string why;
@@ -268,7 +268,7 @@ TEST(PrecisionOptions, ParseAndValidate) {
   EXPECT_EQ(p.mode, PrecisionMode::kFixed);
   EXPECT_EQ(p.bits, 512);
   EXPECT_EQ(p.ToString(), "512");
-  for (const char* bad : {"", "quad", "12.5", "63", "16385", "-256", "256x", "1e3"})
+  for (const char* bad : {"", "quad", "12.5", "63", "65537", "-256", "256x", "1e3"})
     EXPECT_THROW(ParsePrecision(bad, "--precision"), InputError) << bad;
   try {
     ParsePrecision("quad", "--precision");

@@ -30,6 +30,7 @@
 #include "nfoc/twr/bound_comparison.hpp"
 #include "nfoc/twr/controllers.hpp"
 #include "nfoc/twr/ev3_sensors.hpp"
+#include "nfoc/twr/fall_certificate.hpp"
 #include "nfoc/twr/measured_controller.hpp"
 #include "nfoc/twr/monte_carlo.hpp"
 #include "nfoc/twr/paper_reproduction.hpp"
@@ -182,6 +183,17 @@ TEST(OptionsContract, RobotOptions) {
   std::string margin_why;
   ASSERT_FALSE(margin.IsValid(&margin_why));
   ExpectContract(margin, "range_margin_deg", margin_why);
+
+  FallCertificateOptions fall;
+  fall.max_pitch_deg = 181.0;
+  ExpectContract(fall, "max_pitch", "max_pitch: must lie in (0, 180] deg, is 181");
+  FallCertificateOptions fall_step;
+  fall_step.step_s = 1.0;  // longer than the horizon
+  ExpectContract(fall_step, "step", "step: must lie in (0, horizon], is 1");
+  FallCertificateOptions fall_steps;
+  fall_steps.step_s = 1e-9;
+  ExpectContract(fall_steps, "step",
+                 "step: must be at least horizon / 1e7 (the enclosure's step count)");
 
   ParameterSpread spread;
   spread.percent[0] = 100.0;

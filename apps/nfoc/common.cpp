@@ -80,12 +80,19 @@ std::uint64_t ParseSeed(const std::string& text) {
 }
 
 // [has counts, double updates, max bits, has x6, peak x6's mantissa, pairs, its exponent,
-// (bits, count) * pairs]: every count is below 2^53, so doubles carry them exactly.
+// control failures, proved falls, (bits, count) * pairs]: every count is below 2^53, so doubles
+// carry them exactly.
 std::vector<double> PackNumerics(const RunNumerics& n) {
   const ScaledValue x6 = n.peak_abs_x6.value_or(ScaledValue{});
-  std::vector<double> w = {n.precision ? 1.0 : 0.0,         0.0,         0.0,
-                           n.peak_abs_x6 ? 1.0 : 0.0,       x6.mantissa, 0.0,
-                           static_cast<double>(x6.exponent)};
+  std::vector<double> w = {n.precision ? 1.0 : 0.0,
+                           0.0,
+                           0.0,
+                           n.peak_abs_x6 ? 1.0 : 0.0,
+                           x6.mantissa,
+                           0.0,
+                           static_cast<double>(x6.exponent),
+                           static_cast<double>(n.control_failures),
+                           static_cast<double>(n.proved_falls)};
   if (n.precision) {
     w[1] = static_cast<double>(n.precision->double_updates);
     w[2] = n.precision->max_bits;
@@ -99,17 +106,20 @@ std::vector<double> PackNumerics(const RunNumerics& n) {
 }
 
 RunNumerics UnpackNumerics(const std::vector<double>& w) {
-  if (w.size() < 7 || w.size() != 7 + 2 * static_cast<std::size_t>(w[5]))
+  constexpr std::size_t head = 9;
+  if (w.size() < head || w.size() != head + 2 * static_cast<std::size_t>(w[5]))
     throw std::runtime_error(fmt::format("a run summary of {} words is malformed", w.size()));
   RunNumerics n;
   if (w[0] != 0.0) {
     PrecisionCounts& c = n.precision.emplace();
     c.double_updates = static_cast<long>(w[1]);
     c.max_bits = static_cast<int>(w[2]);
-    for (std::size_t i = 7; i < w.size(); i += 2)
+    for (std::size_t i = head; i < w.size(); i += 2)
       c.multiprecision.emplace_back(static_cast<int>(w[i]), static_cast<long>(w[i + 1]));
   }
   if (w[3] != 0.0) n.peak_abs_x6 = ScaledValue{w[4], static_cast<int>(w[6])};
+  n.control_failures = static_cast<long>(w[7]);
+  n.proved_falls = static_cast<long>(w[8]);
   return n;
 }
 

@@ -11,6 +11,8 @@ void RunNumerics::Add(const RunNumerics& other) {
   }
   if (other.peak_abs_x6 && (!peak_abs_x6 || ScaledValue::AbsLess(*peak_abs_x6, *other.peak_abs_x6)))
     peak_abs_x6 = other.peak_abs_x6;
+  control_failures += other.control_failures;
+  proved_falls += other.proved_falls;
 }
 
 }  // namespace nfoc

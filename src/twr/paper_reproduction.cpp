@@ -106,6 +106,9 @@ struct Series {
 // of the paper's stable ones.
 std::string Legend(const Series& s) {
   if (s.run.stable) return s.label + " (stable)";
+  if (s.run.fall && s.run.fall->falls)
+    return fmt::format("{} (falls: beyond recovery where the solver stopped, {:.3g} s)", s.label,
+                       s.run.sim.stop_time);
   if (s.run.sim.status != RunStatus::kCompleted) {
     const bool x6 = s.run.sim.reason.rfind("|x6|", 0) == 0;
     const bool cap = s.run.sim.reason.find("precision_exhausted") != std::string::npos;

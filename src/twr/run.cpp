@@ -100,6 +100,15 @@ void TwrRunOptions::Validate() const {
   internal::ThrowIfInvalid(internal::FirstError(*this));
 }
 
+RunNumerics TwrRunResult::numerics() const {
+  RunNumerics n;
+  n.precision = precision;
+  n.peak_abs_x6 = metrics.peak_abs_x6;
+  n.control_failures = sim.status == RunStatus::kControlFailed ? 1 : 0;
+  n.proved_falls = fall && fall->falls ? 1 : 0;
+  return n;
+}
+
 TwrRunResult RunTwr(const SdcPlant& plant, Controller& controller, const TwrRunOptions& options) {
   options.Validate();
   if (plant.state_dim() < 4) throw InputError("plant", "needs at least the four TWR states");

@@ -272,6 +272,21 @@ TwrRunResult TwrExperiment::Run(const TwrRunOptions& options) {
   TwrRunResult r = RunTwr(*sim_plant_, loop_controller(), options);
   if (const auto* nfoc = dynamic_cast<const NfocController*>(controller_.get()))
     r.precision = nfoc->precision_counts();
+  // Where the controller stopped the run under a voltage limit, the voltages from then on are
+  // unknown but bounded: if no history within the limit saves the robot, it falls.
+  if (r.sim.status == RunStatus::kControlFailed && scenario_.saturation_V &&
+      r.metrics.final_state.size() >= 4 && r.metrics.final_state.head(4).allFinite()) {
+    FallCertificateOptions fo;
+    fo.max_pitch_deg = options.criterion.max_pitch_deg;
+    const Eigen::Vector3d z0 = r.metrics.final_state.segment<3>(1);
+    r.fall = CertifyFall(plant_model_->lagrange_constants(), *scenario_.saturation_V, z0, fo);
+    const std::string clause = r.fall->Describe(*scenario_.saturation_V, fo.max_pitch_deg);
+    r.verdict = r.fall->falls ? fmt::format(
+                                    "unstable: falls: from the state at t = {:.4f} s, where "
+                                    "the run stopped, {}; it stopped because {}",
+                                    r.sim.stop_time, clause, r.sim.reason)
+                              : fmt::format("{}; {}", r.verdict, clause);
+  }
   return r;
 }
 

@@ -24,6 +24,10 @@ nlohmann::json RunNumericsJson(const RunNumerics& n) {
     j["peak_abs_x6"] = NumberOrNull(n.peak_abs_x6->ToDouble());
     j["log10_peak_abs_x6"] = n.peak_abs_x6->Log10Abs();
   }
+  if (n.precision) {
+    j["control_failures"] = n.control_failures;
+    j["proved_falls"] = n.proved_falls;
+  }
   return j;
 }
 
@@ -47,6 +51,14 @@ nlohmann::json TwrRunResultJson(const TwrRunResult& r) {
   for (Eigen::Index i = 0; i < mt.final_state.size(); ++i)
     state.push_back(NumberOrNull(mt.final_state(i)));
   j["final_state"] = state;
+  if (r.fall) {
+    nlohmann::json f;
+    f["falls"] = r.fall->falls;
+    f["by_s"] = r.fall->by_s;
+    f["steps"] = r.fall->steps;
+    if (!r.fall->falls) f["why"] = r.fall->why;
+    j["fall_certificate"] = f;
+  }
   j.update(RunNumericsJson(r.numerics()));
   return j;
 }
@@ -86,6 +98,10 @@ std::string DescribeRunNumerics(const RunNumerics& n) {
   std::string out = n.precision ? DescribePrecisionCounts(*n.precision) : "";
   if (n.peak_abs_x6)
     out += fmt::format("{}peak |x6| = {} V", out.empty() ? "" : "; ", n.peak_abs_x6->Format(3));
+  if (n.control_failures > 0)
+    out += fmt::format("{}{} run{} stopped by the controller, {} of them proved falls",
+                       out.empty() ? "" : "; ", n.control_failures,
+                       n.control_failures == 1 ? "" : "s", n.proved_falls);
   return out;
 }
 

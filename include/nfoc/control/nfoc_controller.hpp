@@ -68,7 +68,7 @@ struct PrecisionOptions {
   /// "auto", "double" or the fixed number of bits.
   std::string ToString() const;
 };
-/// "auto", "double" or a whole number of bits in [64, 16384]. @throws InputError naming @p field.
+/// "auto", "double" or a whole number of bits in [64, 65536]. @throws InputError naming @p field.
 PrecisionOptions ParsePrecision(std::string_view text, std::string_view field = "precision");
 
 /// Updates by the precision that certified them, since the last Reset() (a run's own counts).

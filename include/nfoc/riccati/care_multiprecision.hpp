@@ -32,7 +32,7 @@ namespace nfoc {
 
 struct MultiprecisionCareOptions {
   static constexpr int kMinBits = 64;
-  static constexpr int kMaxBits = 16384;
+  static constexpr int kMaxBits = 65536;
   int bits = 256;  ///< working precision (significand bits), in [kMinBits, kMaxBits]
   double residual_tolerance = 1e-12;  ///< on the relative residual, in (0, 1)
   int max_newton_steps = 40;          ///< Newton-Kleinman steps per start, in [1, 200]

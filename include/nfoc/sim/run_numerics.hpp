@@ -12,6 +12,11 @@ struct RunNumerics {
   std::optional<PrecisionCounts> precision;  ///< NFOC runs only
   /// Saturation-augmented plants only: max |x6| [V], exact past double's range.
   std::optional<ScaledValue> peak_abs_x6;
+  /// Runs the controller stopped (it could not form a control: the precision cap, a Riccati
+  /// equation without a certified solution), and of those the runs whose fall from the stop was
+  /// proved, so that their end is the plant's and not the solver's.
+  long control_failures = 0;
+  long proved_falls = 0;
   /// Counts summed, maxima kept; absent parts stay absent.
   void Add(const RunNumerics& other);
 };

@@ -11,6 +11,7 @@
 #include "nfoc/error.hpp"
 #include "nfoc/sim/run_numerics.hpp"
 #include "nfoc/sim/simulate.hpp"
+#include "nfoc/twr/fall_certificate.hpp"
 #include "nfoc/units.hpp"
 
 namespace nfoc {
@@ -80,7 +81,10 @@ struct TwrRunResult {
   bool stable = false;
   std::string verdict;  ///< why stable or not, in words
   double reference_rad = 0.0;
-  RunNumerics numerics() const { return {precision, metrics.peak_abs_x6}; }
+  /// A run the controller stopped (RunStatus::kControlFailed) under a voltage limit: whether the
+  /// robot falls from the state it stopped in whatever the motors do (TwrExperiment::Run).
+  std::optional<FallCertificate> fall;
+  RunNumerics numerics() const;
 };
 
 /// Runs @p controller on @p plant (a 5-state TwrModel or any plant whose states 1-4 are
