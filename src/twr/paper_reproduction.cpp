@@ -719,8 +719,9 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
   const auto loc48u = Scenario(ControllerKind::kLoc, kMaxonEc60Volts, SaturationModel::kAugmented,
                                QcReading::kPrinted, true);
   // Where double cannot certify an update NFOC raises the MPFR precision; the cost of an update
-  // grows with it, so --quick caps it lower (and its runs stop earlier, saying so).
-  const int figure_cap = o.quick ? 512 : PrecisionOptions{}.max_bits;
+  // grows with it, so the report caps it below the library's default to keep its budget, and
+  // --quick lower still (their runs stop earlier, saying so).
+  const int figure_cap = o.quick ? 512 : 4096;
   auto capped = [](TwrScenario s, int bits) {
     s.precision.max_bits = bits;
     return s;
