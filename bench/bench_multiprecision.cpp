@@ -11,6 +11,7 @@
 
 #include "nfoc/model/saturation.hpp"
 #include "nfoc/riccati/care_multiprecision.hpp"
+#include "nfoc/twr/fall_certificate.hpp"
 #include "nfoc/twr/model.hpp"
 #include "nfoc/twr/parameters.hpp"
 
@@ -102,5 +103,26 @@ BENCHMARK(BM_MultiprecisionUpdateAtBits)
     ->Arg(8192)
     ->Arg(16384)
     ->Unit(benchmark::kMillisecond);
+
+// The fall certificate a stopped run gets (twr/fall_certificate.hpp). arg 0: from where the
+// 16384-bit cap stopped the 70.2 deg run (proved, 409 enclosure steps); arg 1: from 10 deg at
+// rest (a constant voltage holds the robot: rejected before any enclosure).
+void BM_CertifyFall(benchmark::State& state) {
+  const nfoc::TwrModel model(nfoc::Ev3Spec().Resolve());
+  const Eigen::Vector3d z0 =
+      state.range(0) == 0
+          ? Eigen::Vector3d(31.19751588508279, -2.135521546013573, -12.835478705385766)
+          : Eigen::Vector3d(0.0, 0.17453292519943295, 0.0);
+  int steps = 0;
+  for (auto _ : state) {
+    const nfoc::FallCertificate c =
+        nfoc::CertifyFall(model.lagrange_constants(), 48.0, z0, nfoc::FallCertificateOptions{});
+    if (c.falls != (state.range(0) == 0)) throw std::runtime_error("unexpected certificate");
+    steps = c.steps;
+    benchmark::DoNotOptimize(c.by_s);
+  }
+  state.counters["enclosure_steps"] = steps;
+}
+BENCHMARK(BM_CertifyFall)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace

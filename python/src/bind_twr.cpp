@@ -262,6 +262,14 @@ saturation in volts, or 'ev3' (8.3 V), 'maxon' (48 V). NFOC only: sdc 'paper', '
         s.stable_tolerance = std::numeric_limits<double>::quiet_NaN();
         s.verdict = r.verdict;
         s.metrics = MetricsDict(r.metrics);
+        if (r.fall) {
+          py::dict f;
+          f["falls"] = r.fall->falls;
+          f["by_s"] = r.fall->by_s;
+          f["steps"] = r.fall->steps;
+          f["why"] = r.fall->why;
+          s.metrics["fall_certificate"] = f;
+        }
         return s;
       },
       py::arg("scenario"), py::arg("pitch_deg"), py::arg("pitch_rate_deg_s") = 0.0,
@@ -270,7 +278,8 @@ saturation in volts, or 'ev3' (8.3 V), 'maxon' (48 V). NFOC only: sdc 'paper', '
       R"doc(One closed-loop run of the robot from an initial pitch (degrees), judged by the
 stability criterion (10 s, |psi| <= 135 deg throughout, |psi(T)| < 1 deg, |psi_dot(T)| < 5
 deg/s). x is in error coordinates (x1 = theta - r), SI. Returns nfoc.SimulationResult with
-stable, verdict and metrics.)doc");
+stable, verdict and metrics; a run the controller stopped under a voltage limit has
+metrics["fall_certificate"] (falls, by_s, steps, why: nfoc::CertifyFall from where it stopped).)doc");
 
   m.def(
       "range",

@@ -65,6 +65,21 @@ def test_saturated_scenario_keeps_the_voltage_within_the_limit():
     assert np.abs(r.v).max() <= 8.3 + 1e-9
 
 
+def test_a_stopped_run_carries_its_fall_certificate():
+    # Double precision only: the 48 V windup stops the run within milliseconds. From 125 deg
+    # falling at 735 deg/s the robot is past saving there; from 60 deg at rest it is not.
+    s = twr.Scenario("nfoc", saturation=48, precision="double")
+    falling = twr.run(s, -125.0, -735.0, dt=1e-4, duration=1.0)
+    assert not falling.stable
+    cert = falling.metrics["fall_certificate"]
+    assert cert["falls"] and 0.0 < cert["by_s"] <= 0.05
+    assert falling.verdict.startswith("unstable: falls: ")
+    upright = twr.run(s, 60.0, dt=1e-4, duration=1.0)
+    assert not upright.metrics["fall_certificate"]["falls"]
+    assert "fall not proved" in upright.verdict
+    assert "fall_certificate" not in twr.run(twr.Scenario("nfoc"), 10.0, duration=0.5).metrics
+
+
 def test_range_is_the_cli_shape_and_near_the_paper():
     # LOC is cheap: its whole range search at a coarse resolution.
     j = twr.range(twr.Scenario("loc"), resolution=0.5, scan_step=5.0)
