@@ -269,13 +269,28 @@ std::string FallCertificate::Describe(double lambda_V, double max_pitch_deg) con
   return fmt::format("fall not proved: {}", why);
 }
 
+namespace {
+FallCertificate Certify(const TwrLagrangeConstants& q, double lambda_V, const Eigen::Vector3d& z0,
+                        const FallCertificateOptions& options);
+}  // namespace
+
 FallCertificate CertifyFall(const TwrLagrangeConstants& q, double lambda_V,
                             const Eigen::Vector3d& z0, const FallCertificateOptions& options) {
   options.Validate();
   if (!(lambda_V > 0.0 && std::isfinite(lambda_V)))
     throw InputError("lambda", fmt::format("must be a positive voltage, is {}", lambda_V));
   if (!z0.allFinite()) throw InputError("z0", "must be finite (theta_dot, psi, psi_dot)");
+  // MPFR keeps per-thread caches (the pi of sin and cos): freed here, or a worker thread that
+  // certified a probe would leak them when it exits.
+  struct FreeCaches {
+    ~FreeCaches() { mpfr_free_cache2(MPFR_FREE_LOCAL_CACHE); }
+  } free_caches;
+  return Certify(q, lambda_V, z0, options);
+}
 
+namespace {
+FallCertificate Certify(const TwrLagrangeConstants& q, double lambda_V, const Eigen::Vector3d& z0,
+                        const FallCertificateOptions& options) {
   const double limit = options.max_pitch_deg * kDegToRad;  // the criterion's double
   FallCertificate c;
   for (const double volts : {lambda_V, 0.0, -lambda_V}) {
@@ -396,5 +411,7 @@ FallCertificate CertifyFall(const TwrLagrangeConstants& q, double lambda_V,
                       c.by_s, Lo(hull[1]) * kRadToDeg, Hi(hull[1]) * kRadToDeg);
   return c;
 }
+
+}  // namespace
 
 }  // namespace nfoc
