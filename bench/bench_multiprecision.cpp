@@ -105,8 +105,8 @@ BENCHMARK(BM_MultiprecisionUpdateAtBits)
     ->Unit(benchmark::kMillisecond);
 
 // The fall certificate a stopped run gets (twr/fall_certificate.hpp). arg 0: from where the
-// 16384-bit cap stopped the 70.2 deg run (proved, 409 enclosure steps); arg 1: from 10 deg at
-// rest (a constant voltage holds the robot: rejected before any enclosure).
+// 16384-bit cap stopped the 70.2 deg run (proved by the enclosure); arg 1: from 10 deg at rest
+// (a constant voltage holds the robot: rejected before any enclosure).
 void BM_CertifyFall(benchmark::State& state) {
   const nfoc::TwrModel model(nfoc::Ev3Spec().Resolve());
   const Eigen::Vector3d z0 =
@@ -116,7 +116,7 @@ void BM_CertifyFall(benchmark::State& state) {
   int steps = 0;
   for (auto _ : state) {
     const nfoc::FallCertificate c =
-        nfoc::CertifyFall(model.lagrange_constants(), 48.0, z0, nfoc::FallCertificateOptions{});
+        nfoc::CertifyFall(model, 48.0, z0, nfoc::FallCertificateOptions{});
     if (c.falls != (state.range(0) == 0)) throw std::runtime_error("unexpected certificate");
     steps = c.steps;
     benchmark::DoNotOptimize(c.by_s);

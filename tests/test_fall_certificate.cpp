@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "nfoc/error.hpp"
+#include "nfoc/sim/simulate.hpp"
 #include "nfoc/twr/parameters.hpp"
 #include "nfoc/twr/scenario.hpp"
 #include "nfoc/units.hpp"
@@ -20,12 +21,12 @@ namespace {
 const Eigen::Vector3d kCapState(31.19751588508279, -2.135521546013573, -12.835478705385766);
 constexpr double kLambda = 48.0;
 
-const TwrLagrangeConstants& Ev3() {
+const TwrModel& Ev3() {
   static const TwrModel model(Ev3Spec().Resolve());
-  return model.lagrange_constants();
+  return model;
 }
 
-// Each certificate costs a second or two: computed once per process.
+// The enclosure is the slow part: each certificate computed once per process.
 const FallCertificate& CapCertificate() {
   static const FallCertificate c = CertifyFall(Ev3(), kLambda, kCapState, {});
   return c;
@@ -35,23 +36,20 @@ const FallCertificate& MirroredCertificate() {
   return c;
 }
 
-// Eq. (3) from z under the voltage history v(t) on both motors, classical RK4 at 1 us (its error
-// over 30 ms is far below the certificate's margins), to time t_end; returns z(t_end).
-Eigen::Vector3d Follow(Eigen::Vector3d z, const std::function<double(double)>& v, double t_end) {
-  const auto f = [](const Eigen::Vector3d& s, double volts) {
-    double theta_ddot, psi_ddot;
-    TwrVoltageAccelerations(Ev3(), s(0), s(1), s(2), 2.0 * volts, theta_ddot, psi_ddot);
-    return Eigen::Vector3d(theta_ddot, s(2), psi_ddot);
-  };
+// Eq. (3) from z under the voltage history v(t) on both motors, the simulator's RK4 at 1 us (its
+// error over 30 ms is far below the certificate's margins), to time t_end; returns z(t_end).
+Eigen::Vector3d Follow(const Eigen::Vector3d& z, const std::function<double(double)>& v,
+                       double t_end) {
   const double h = 1e-6;
   const long n = std::lround(t_end / h);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(TwrModel::kStates), u(TwrModel::kInputs);
+  Eigen::VectorXd k1 = x, k2 = x, k3 = x, k4 = x, xs = x;  // Rk4Step's scratch, sized once
+  x.segment<3>(1) = z;
   for (long k = 0; k < n; ++k) {
-    const double u = v(static_cast<double>(k) * h);  // held over the step
-    const Eigen::Vector3d k1 = f(z, u), k2 = f(z + h / 2 * k1, u), k3 = f(z + h / 2 * k2, u),
-                          k4 = f(z + h * k3, u);
-    z += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+    u.setConstant(v(static_cast<double>(k) * h));  // held over the step
+    Rk4Step(Ev3(), u, h, x, k1, k2, k3, k4, xs);
   }
-  return z;
+  return x.segment<3>(1);
 }
 
 TEST(FallCertificate, EveryVoltageHistoryFromTheCapStateFalls) {
@@ -65,8 +63,7 @@ TEST(FallCertificate, EveryVoltageHistoryFromTheCapStateFalls) {
             std::string::npos);
 
   // The claim is about every history: constant, bang-bang with random switches and random
-  // levels must each be beyond 135 deg at by_s. Constant +48 V holds the robot back longest of
-  // the simple ones, 1.5 deg past the limit there.
+  // levels must each be beyond 135 deg at by_s.
   const double limit = 135.0 * kDegToRad;
   std::vector<std::function<double(double)>> histories = {
       [](double) { return kLambda; }, [](double) { return -kLambda; }, [](double) { return 0.0; }};

@@ -11,6 +11,7 @@
 
 #include "nfoc/analysis/forward_dual.hpp"
 #include "nfoc/error.hpp"
+#include "nfoc/sim/simulate.hpp"
 #include "nfoc/units.hpp"
 
 namespace nfoc {
@@ -210,24 +211,21 @@ bool APrioriBox(const TwrLagrangeConstants& q, const Box& z, const Interval& vs,
   return false;
 }
 
-// A constant voltage on both motors from z0 over the horizon, RK4 at a fifth of the step in
-// double: true when it keeps |psi| <= limit throughout. Then no fall can be proved within the
+// A constant voltage on both motors from z0 over the horizon, the simulator's RK4 at a fifth of
+// the step: true when it keeps |psi| <= limit throughout. Then no fall can be proved within the
 // horizon, and the enclosure need not be tried.
-bool ConstantHolds(const TwrLagrangeConstants& q, const Eigen::Vector3d& z0, double volts,
-                   double limit, const FallCertificateOptions& o) {
-  const auto f = [&](const Eigen::Vector3d& z) {
-    double theta_ddot, psi_ddot;
-    TwrVoltageAccelerations(q, z(0), z(1), z(2), 2.0 * volts, theta_ddot, psi_ddot);
-    return Eigen::Vector3d(theta_ddot, z(2), psi_ddot);
-  };
+bool ConstantHolds(const TwrModel& model, const Eigen::Vector3d& z0, double volts, double limit,
+                   const FallCertificateOptions& o) {
   const double h = o.step_s / 5.0;
   const long n = std::lround(std::ceil(o.horizon_s / h));
-  Eigen::Vector3d z = z0;
+  // Rk4Step's scratch, sized once.
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(TwrModel::kStates), k1 = x, k2 = x, k3 = x, k4 = x,
+                  xs = x;
+  x.segment<3>(1) = z0;  // theta and its integral do not enter Eq. (3)
+  const Eigen::VectorXd u = Eigen::VectorXd::Constant(TwrModel::kInputs, volts);
   for (long k = 0; k < n; ++k) {
-    const Eigen::Vector3d k1 = f(z), k2 = f(z + h / 2 * k1), k3 = f(z + h / 2 * k2),
-                          k4 = f(z + h * k3);
-    z += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
-    if (!(std::abs(z(1)) <= limit)) return false;
+    Rk4Step(model, u, h, x, k1, k2, k3, k4, xs);
+    if (!(std::abs(x(2)) <= limit)) return false;
   }
   return true;
 }
@@ -239,62 +237,13 @@ double Hi(const Interval& x) {
   return upper(x).convert_to<double>();
 }
 
-}  // namespace
-
-bool FallCertificateOptions::IsValid(std::string* why) const {
-  const auto check = [&]() -> FieldError {
-    if (!(max_pitch_deg > 0.0 && max_pitch_deg <= 180.0))
-      return FieldError{"max_pitch", fmt::format("must lie in (0, 180] deg, is {}", max_pitch_deg)};
-    if (!(horizon_s > 0.0 && std::isfinite(horizon_s)))
-      return FieldError{"horizon", fmt::format("must be a positive time, is {}", horizon_s)};
-    if (!(step_s > 0.0 && step_s <= horizon_s))
-      return FieldError{"step", fmt::format("must lie in (0, horizon], is {}", step_s)};
-    if (horizon_s / step_s > 1e7)
-      return FieldError{"step", "must be at least horizon / 1e7 (the enclosure's step count)"};
-    return {};
-  };
-  return internal::ReportValid(check(), why);
-}
-
-void FallCertificateOptions::Validate() const {
-  internal::ThrowIfInvalid(internal::FirstError(*this));
-}
-
-std::string FallCertificate::Describe(double lambda_V, double max_pitch_deg) const {
-  if (falls)
-    return fmt::format(
-        "no |v| <= {:g} V keeps |psi| <= {:g} deg: every voltage history passes it within {:.4g} "
-        "s (validated enclosure)",
-        lambda_V, max_pitch_deg, by_s);
-  return fmt::format("fall not proved: {}", why);
-}
-
-namespace {
-FallCertificate Certify(const TwrLagrangeConstants& q, double lambda_V, const Eigen::Vector3d& z0,
-                        const FallCertificateOptions& options);
-}  // namespace
-
-FallCertificate CertifyFall(const TwrLagrangeConstants& q, double lambda_V,
-                            const Eigen::Vector3d& z0, const FallCertificateOptions& options) {
-  options.Validate();
-  if (!(lambda_V > 0.0 && std::isfinite(lambda_V)))
-    throw InputError("lambda", fmt::format("must be a positive voltage, is {}", lambda_V));
-  if (!z0.allFinite()) throw InputError("z0", "must be finite (theta_dot, psi, psi_dot)");
-  // MPFR keeps per-thread caches (the pi of sin and cos): freed here, or a worker thread that
-  // certified a probe would leak them when it exits.
-  struct FreeCaches {
-    ~FreeCaches() { mpfr_free_cache2(MPFR_FREE_LOCAL_CACHE); }
-  } free_caches;
-  return Certify(q, lambda_V, z0, options);
-}
-
-namespace {
-FallCertificate Certify(const TwrLagrangeConstants& q, double lambda_V, const Eigen::Vector3d& z0,
+FallCertificate Certify(const TwrModel& model, double lambda_V, const Eigen::Vector3d& z0,
                         const FallCertificateOptions& options) {
+  const TwrLagrangeConstants& q = model.lagrange_constants();
   const double limit = options.max_pitch_deg * kDegToRad;  // the criterion's double
   FallCertificate c;
   for (const double volts : {lambda_V, 0.0, -lambda_V}) {
-    if (ConstantHolds(q, z0, volts, limit, options)) {
+    if (ConstantHolds(model, z0, volts, limit, options)) {
       c.by_s = options.horizon_s;
       c.why = fmt::format("a constant {:g} V keeps |psi| <= {:g} deg over the horizon of {:g} s",
                           volts, options.max_pitch_deg, options.horizon_s);
@@ -337,7 +286,7 @@ FallCertificate Certify(const TwrLagrangeConstants& q, double lambda_V, const Ei
     const auto hess = Hessian(q, centre);
     const auto third = ThirdDerivatives(q, hull);
     const Linear over_b = Linearise(q, b, vs);
-    const Box fb = Rate(q, b, vs);
+    const Box& fb = over_b.f;
 
     const Interval half(0.5), sixth = Interval(1.0) / Interval(6.0);
     Box remainder;
@@ -413,5 +362,47 @@ FallCertificate Certify(const TwrLagrangeConstants& q, double lambda_V, const Ei
 }
 
 }  // namespace
+
+bool FallCertificateOptions::IsValid(std::string* why) const {
+  const auto check = [&]() -> FieldError {
+    if (!(max_pitch_deg > 0.0 && max_pitch_deg <= 180.0))
+      return FieldError{"max_pitch", fmt::format("must lie in (0, 180] deg, is {}", max_pitch_deg)};
+    if (!(horizon_s > 0.0 && std::isfinite(horizon_s)))
+      return FieldError{"horizon", fmt::format("must be a positive time, is {}", horizon_s)};
+    if (!(step_s > 0.0 && step_s <= horizon_s))
+      return FieldError{"step", fmt::format("must lie in (0, horizon], is {}", step_s)};
+    if (horizon_s / step_s > 1e7)
+      return FieldError{"step", "must be at least horizon / 1e7 (the enclosure's step count)"};
+    return {};
+  };
+  return internal::ReportValid(check(), why);
+}
+
+void FallCertificateOptions::Validate() const {
+  internal::ThrowIfInvalid(internal::FirstError(*this));
+}
+
+std::string FallCertificate::Describe(double lambda_V, double max_pitch_deg) const {
+  if (falls)
+    return fmt::format(
+        "no |v| <= {:g} V keeps |psi| <= {:g} deg: every voltage history passes it within {:.4g} "
+        "s (validated enclosure)",
+        lambda_V, max_pitch_deg, by_s);
+  return fmt::format("fall not proved: {}", why);
+}
+
+FallCertificate CertifyFall(const TwrModel& model, double lambda_V, const Eigen::Vector3d& z0,
+                            const FallCertificateOptions& options) {
+  options.Validate();
+  if (!(lambda_V > 0.0 && std::isfinite(lambda_V)))
+    throw InputError("lambda", fmt::format("must be a positive voltage, is {}", lambda_V));
+  if (!z0.allFinite()) throw InputError("z0", "must be finite (theta_dot, psi, psi_dot)");
+  // MPFR keeps per-thread caches (the pi of sin and cos): freed here, or a worker thread that
+  // certified a probe would leak them when it exits.
+  struct FreeCaches {
+    ~FreeCaches() { mpfr_free_cache2(MPFR_FREE_LOCAL_CACHE); }
+  } free_caches;
+  return Certify(model, lambda_V, z0, options);
+}
 
 }  // namespace nfoc

@@ -279,7 +279,7 @@ TwrRunResult TwrExperiment::Run(const TwrRunOptions& options) {
     FallCertificateOptions fo;
     fo.max_pitch_deg = options.criterion.max_pitch_deg;
     const Eigen::Vector3d z0 = r.metrics.final_state.segment<3>(1);
-    r.fall = CertifyFall(plant_model_->lagrange_constants(), *scenario_.saturation_V, z0, fo);
+    r.fall = CertifyFall(*plant_model_, *scenario_.saturation_V, z0, fo);
     const std::string clause = r.fall->Describe(*scenario_.saturation_V, fo.max_pitch_deg);
     r.verdict = r.fall->falls ? fmt::format(
                                     "unstable: falls: from the state at t = {:.4f} s, where "

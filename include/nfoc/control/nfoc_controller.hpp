@@ -56,8 +56,8 @@ struct PrecisionOptions {
   int bits = 256;        ///< kFixed: the working precision [bits]
   int start_bits = 128;  ///< kAuto: the first precision tried after double fails
   /// kAuto: the cap; beyond it the update fails as kPrecisionExhausted. High enough that the
-  /// 48 V runs near the edge of the range are followed until the robot balances or falls (the
-  /// 70.2 deg run needs 16384 bits 2.1 s in, by then falling), at some seconds per update there.
+  /// 48 V runs near the edge of the range are followed until the robot balances or falls
+  /// (BENCHMARKS.md section 4), at the cost of slow updates there.
   int max_bits = 16384;
   /// The multiprecision certificate's bound on the relative residual, in (0, 1); absent,
   /// WarmStartOptions::residual_tolerance (1e-12). Newton stops once it holds, so P carries an
