@@ -17,6 +17,8 @@
 // naming a path under the tree.
 // The harness asks for SCHED_FIFO (inherited by the runtime and the brick's thread) where it may:
 // on a loaded machine the 4 ms loop would otherwise overrun for want of a CPU.
+// The tree lives in /dev/shm where it can. A failed run whose brick thread itself went a quarter
+// second without a tick is void and run again, up to three times, each void run said so.
 // Exit 0 when every check passes, 1 otherwise, 2 for bad usage.
 #include <sched.h>
 #include <signal.h>
@@ -42,6 +44,13 @@ namespace {
 
 using nfoc::ev3::BrickFault;
 
+struct Config {
+  double pitch_deg = 10.0, fault_at = 1.0, timeout = 60.0;
+  int expect_exit = 0;
+  std::string fault = "none", expect = "balanced", layout = "ok";
+  std::vector<std::string> cmd;
+};
+
 std::string Slurp(const std::string& path) {
   std::ifstream f(path);
   std::stringstream ss;
@@ -54,46 +63,16 @@ int Usage(const std::string& why) {
   return 2;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  double pitch_deg = 10.0, fault_at = 1.0, timeout = 60.0;
-  int expect_exit = 0;
-  std::string fault = "none", expect = "balanced", layout = "ok";
-  std::vector<std::string> cmd;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--") {
-      for (++i; i < argc; ++i) cmd.emplace_back(argv[i]);
-      break;
-    }
-    if (i + 1 >= argc) return Usage("missing value for " + a);
-    const std::string v = argv[++i];
-    if (a == "--pitch")
-      pitch_deg = std::atof(v.c_str());
-    else if (a == "--fault")
-      fault = v;
-    else if (a == "--fault-at")
-      fault_at = std::atof(v.c_str());
-    else if (a == "--expect-exit")
-      expect_exit = std::atoi(v.c_str());
-    else if (a == "--expect")
-      expect = v;
-    else if (a == "--layout")
-      layout = v;
-    else if (a == "--timeout")
-      timeout = std::atof(v.c_str());
-    else
-      return Usage("unknown option " + a);
-  }
-  if (cmd.empty()) return Usage("no command after --");
-
-  sched_param prio{};
-  prio.sched_priority = 10;
-  sched_setscheduler(0, SCHED_FIFO, &prio);  // best effort: the checks do not depend on it
-
-  char tmpl[] = "/tmp/ev3_brick.XXXXXX";
-  if (!mkdtemp(tmpl)) return Usage("mkdtemp failed");
+// One run of the command against a fresh tree: 0 when every check passed, 1 when one failed, 2
+// for bad usage; *longest_gap_s is the brick's longest tick gap.
+int RunOnce(const Config& c, double* longest_gap_s) {
+  const auto& [pitch_deg, fault_at, timeout, expect_exit, fault, expect, layout, cmd_in] = c;
+  std::vector<std::string> cmd = cmd_in;
+  // Memory, as sysfs is: on a disk the brick's create-and-rename can wait on the journal.
+  std::string dir = "/tmp";
+  if (access("/dev/shm", W_OK) == 0) dir = "/dev/shm";
+  std::string tmpl = dir + "/ev3_brick.XXXXXX";
+  if (!mkdtemp(tmpl.data())) return Usage("mkdtemp failed in " + dir);
   const std::string root = tmpl;
   nfoc::ev3::EmulatedBrickOptions opt;
   opt.pitch0_rad = pitch_deg * 0.017453292519943295;
@@ -163,6 +142,7 @@ int main(int argc, char** argv) {
   brick.Join();
 
   const nfoc::ev3::BrickState s = brick.state_at_stop();
+  *longest_gap_s = s.longest_tick_gap_s;
   const std::string err = Slurp(err_path);
   const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   std::string cmd0 = Slurp(brick.motor_dir(0) + "/command"),
@@ -200,12 +180,70 @@ int main(int argc, char** argv) {
   std::printf(
       "ev3_brick: exit %d after %.2f s balancing; at stop: pitch %.3f deg, pitch rate %.2f deg/s, "
       "wheel angle %.1f deg, wheel difference %.1f deg; peak pitch %.2f deg, %.2f deg in the last "
-      "second; motors '%s' '%s'\n",
+      "second; motors '%s' '%s'; the brick's longest tick gap %.1f ms\n",
       code, s.t_s, s.x(2) * deg, s.x(3) * deg, s.x(0) * deg, 2 * s.delta_rad * deg,
-      s.peak_abs_pitch_rad * deg, last_second, cmd0.c_str(), cmd1.c_str());
+      s.peak_abs_pitch_rad * deg, last_second, cmd0.c_str(), cmd1.c_str(),
+      1e3 * s.longest_tick_gap_s);
   std::printf("ev3_brick: runtime's stderr: %s", err.c_str());
   std::error_code ec;
   std::filesystem::remove_all(root, ec);
   for (const std::string& f : failures) std::printf("ev3_brick: FAIL: %s\n", f.c_str());
   return failures.empty() ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Config c;
+  auto& [pitch_deg, fault_at, timeout, expect_exit, fault, expect, layout, cmd] = c;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--") {
+      for (++i; i < argc; ++i) cmd.emplace_back(argv[i]);
+      break;
+    }
+    if (i + 1 >= argc) return Usage("missing value for " + a);
+    const std::string v = argv[++i];
+    if (a == "--pitch")
+      pitch_deg = std::atof(v.c_str());
+    else if (a == "--fault")
+      fault = v;
+    else if (a == "--fault-at")
+      fault_at = std::atof(v.c_str());
+    else if (a == "--expect-exit")
+      expect_exit = std::atoi(v.c_str());
+    else if (a == "--expect")
+      expect = v;
+    else if (a == "--layout")
+      layout = v;
+    else if (a == "--timeout")
+      timeout = std::atof(v.c_str());
+    else
+      return Usage("unknown option " + a);
+  }
+  if (cmd.empty()) return Usage("no command after --");
+
+  sched_param prio{};
+  prio.sched_priority = 10;
+  sched_setscheduler(0, SCHED_FIFO, &prio);  // best effort: the checks do not depend on it
+
+  // A failed run is repeated only when the brick's own thread missed ticks for half the runtime's
+  // stale-sensor time: the runtime then saw frozen files through no fault of its own (the brick
+  // integrates the gap in one go, so the robot falls too). Seen once on CI's shared machine.
+  constexpr int kAttempts = 3;
+  constexpr double kBrickStall_s = 0.25;
+  for (int attempt = 1;; ++attempt) {
+    double gap_s = 0.0;
+    const int rc = RunOnce(c, &gap_s);
+    if (rc != 1 || gap_s < kBrickStall_s) return rc;
+    if (attempt == kAttempts) {
+      std::printf("ev3_brick: FAIL: the brick's thread stalled (up to %.2f s) on all %d attempts\n",
+                  gap_s, kAttempts);
+      return 1;
+    }
+    std::printf(
+        "ev3_brick: attempt %d void: the emulated brick went %.2f s without a tick (this "
+        "machine's scheduling, not the runtime under test); running it again\n",
+        attempt, gap_s);
+  }
 }

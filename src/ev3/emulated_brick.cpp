@@ -159,6 +159,7 @@ void EmulatedBrick::Tick(double now) {
       s.delta_rad += h * delta_rate_;
     }
     s.t_s += dt;
+    s.longest_tick_gap_s = std::max(s.longest_tick_gap_s, dt);
     s.peak_abs_pitch_rad = std::max(s.peak_abs_pitch_rad, std::abs(s.x(2)));
   }
   s.stopped = stop;

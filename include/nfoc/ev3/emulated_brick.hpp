@@ -47,6 +47,9 @@ struct BrickState {
   double delta_rad = 0.0;  ///< half the wheel-angle difference
   double peak_abs_pitch_rad = 0.0;
   bool stopped = false;  ///< both motors' command is `stop`
+  /// The longest wall time between two of the brick's own ticks since the release [s]: the
+  /// emulator's scheduling, which a run's verdict must not be blamed on.
+  double longest_tick_gap_s = 0.0;
 };
 
 class EmulatedBrick {
