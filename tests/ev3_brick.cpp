@@ -66,8 +66,7 @@ int Usage(const std::string& why) {
 // One run of the command against a fresh tree: 0 when every check passed, 1 when one failed, 2
 // for bad usage; *longest_gap_s is the brick's longest tick gap.
 int RunOnce(const Config& c, double* longest_gap_s) {
-  const auto& [pitch_deg, fault_at, timeout, expect_exit, fault, expect, layout, cmd_in] = c;
-  std::vector<std::string> cmd = cmd_in;
+  std::vector<std::string> cmd = c.cmd;
   // Memory, as sysfs is: on a disk the brick's create-and-rename can wait on the journal.
   std::string dir = "/tmp";
   if (access("/dev/shm", W_OK) == 0) dir = "/dev/shm";
@@ -75,14 +74,14 @@ int RunOnce(const Config& c, double* longest_gap_s) {
   if (!mkdtemp(tmpl.data())) return Usage("mkdtemp failed in " + dir);
   const std::string root = tmpl;
   nfoc::ev3::EmulatedBrickOptions opt;
-  opt.pitch0_rad = pitch_deg * 0.017453292519943295;
+  opt.pitch0_rad = c.pitch_deg * 0.017453292519943295;
   nfoc::ev3::EmulatedBrick brick(root, opt);
-  if (layout == "no-value0") {
+  if (c.layout == "no-value0") {
     brick.Inject(BrickFault::kGyroRemoved);  // removed at the first tick, never written
-  } else if (layout == "wrong-gyro") {       // a touch sensor where the gyro was
+  } else if (c.layout == "wrong-gyro") {     // a touch sensor where the gyro was
     std::ofstream(brick.gyro_dir() + "/driver_name") << "lego-ev3-touch\n";
-  } else if (layout != "ok") {
-    return Usage("unknown layout " + layout);
+  } else if (c.layout != "ok") {
+    return Usage("unknown layout " + c.layout);
   }
   brick.Start();
   std::this_thread::sleep_for(std::chrono::milliseconds(20));  // the tree as the layout says
@@ -103,7 +102,7 @@ int RunOnce(const Config& c, double* longest_gap_s) {
 
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
-  bool injected = fault == "none", timed_out = false;
+  bool injected = c.fault == "none", timed_out = false;
   int status = 0;
   std::vector<std::pair<double, double>> pitch;  // (time since release, pitch), every 5 ms
   for (;;) {
@@ -112,25 +111,25 @@ int RunOnce(const Config& c, double* longest_gap_s) {
     const double t = std::chrono::duration<double>(Clock::now() - start).count();
     if (const nfoc::ev3::BrickState now = brick.state(); now.released && !now.stopped)
       pitch.emplace_back(now.t_s, now.x(2));
-    if (!injected && brick.state().released && brick.state().t_s >= fault_at) {
+    if (!injected && brick.state().released && brick.state().t_s >= c.fault_at) {
       injected = true;
-      if (fault == "gyro-removed")
+      if (c.fault == "gyro-removed")
         brick.Inject(BrickFault::kGyroRemoved);
-      else if (fault == "gyro-nan")
+      else if (c.fault == "gyro-nan")
         brick.Inject(BrickFault::kGyroNotANumber);
-      else if (fault == "stall")
+      else if (c.fault == "stall")
         brick.Inject(BrickFault::kStall);
-      else if (fault == "sigint")
+      else if (c.fault == "sigint")
         kill(pid, SIGINT);
-      else if (fault == "sigterm")
+      else if (c.fault == "sigterm")
         kill(pid, SIGTERM);
       else {
         kill(pid, SIGKILL);
         waitpid(pid, &status, 0);
-        return Usage("unknown fault " + fault);
+        return Usage("unknown fault " + c.fault);
       }
     }
-    if (t > timeout) {
+    if (t > c.timeout) {
       timed_out = true;
       kill(pid, SIGKILL);
       waitpid(pid, &status, 0);
@@ -149,14 +148,14 @@ int RunOnce(const Config& c, double* longest_gap_s) {
               cmd1 = Slurp(brick.motor_dir(1) + "/command");
   std::vector<std::string> failures;
   if (timed_out) failures.push_back("timed out");
-  if (code != expect_exit)
+  if (code != c.expect_exit)
     failures.push_back("exit " + std::to_string(code) + ", expected " +
-                       std::to_string(expect_exit));
+                       std::to_string(c.expect_exit));
   const double deg = 57.29577951308232;
   double last_second = 0.0;  // max |pitch| [deg] in the last second before the stop
   for (const auto& [t, psi] : pitch)
     if (t >= s.t_s - 1.0 && t <= s.t_s) last_second = std::max(last_second, std::abs(psi) * deg);
-  if (expect == "untouched") {
+  if (c.expect == "untouched") {
     if (!cmd0.empty() || !cmd1.empty()) failures.push_back("a motor was commanded");
     for (int i = 0; i < 2; ++i)
       if (Slurp(brick.motor_dir(i) + "/duty_cycle_sp") != "0\n")
@@ -166,15 +165,15 @@ int RunOnce(const Config& c, double* longest_gap_s) {
   } else {
     if (cmd0 != "stop" || cmd1 != "stop")
       failures.push_back("motor commands at the end: '" + cmd0 + "', '" + cmd1 + "', not stop");
-    if (expect == "balanced") {
+    if (c.expect == "balanced") {
       if (!(s.t_s > 1.0 && last_second < 8.0))
         failures.push_back("not balanced: |pitch| up to " + std::to_string(last_second) +
                            " deg in the last second");
       if (!(s.peak_abs_pitch_rad * deg < 45.0)) failures.push_back("peak pitch beyond 45 deg");
       if (!(std::abs(2 * s.delta_rad) * deg < 30.0))
         failures.push_back("wheels apart by more than 30 deg (heading)");
-    } else if (expect != "stopped") {
-      return Usage("unknown expectation " + expect);
+    } else if (c.expect != "stopped") {
+      return Usage("unknown expectation " + c.expect);
     }
   }
   std::printf(
@@ -195,33 +194,32 @@ int RunOnce(const Config& c, double* longest_gap_s) {
 
 int main(int argc, char** argv) {
   Config c;
-  auto& [pitch_deg, fault_at, timeout, expect_exit, fault, expect, layout, cmd] = c;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--") {
-      for (++i; i < argc; ++i) cmd.emplace_back(argv[i]);
+      for (++i; i < argc; ++i) c.cmd.emplace_back(argv[i]);
       break;
     }
     if (i + 1 >= argc) return Usage("missing value for " + a);
     const std::string v = argv[++i];
     if (a == "--pitch")
-      pitch_deg = std::atof(v.c_str());
+      c.pitch_deg = std::atof(v.c_str());
     else if (a == "--fault")
-      fault = v;
+      c.fault = v;
     else if (a == "--fault-at")
-      fault_at = std::atof(v.c_str());
+      c.fault_at = std::atof(v.c_str());
     else if (a == "--expect-exit")
-      expect_exit = std::atoi(v.c_str());
+      c.expect_exit = std::atoi(v.c_str());
     else if (a == "--expect")
-      expect = v;
+      c.expect = v;
     else if (a == "--layout")
-      layout = v;
+      c.layout = v;
     else if (a == "--timeout")
-      timeout = std::atof(v.c_str());
+      c.timeout = std::atof(v.c_str());
     else
       return Usage("unknown option " + a);
   }
-  if (cmd.empty()) return Usage("no command after --");
+  if (c.cmd.empty()) return Usage("no command after --");
 
   sched_param prio{};
   prio.sched_priority = 10;
@@ -229,7 +227,7 @@ int main(int argc, char** argv) {
 
   // A failed run is repeated only when the brick's own thread missed ticks for half the runtime's
   // stale-sensor time: the runtime then saw frozen files through no fault of its own (the brick
-  // integrates the gap in one go, so the robot falls too). Seen once on CI's shared machine.
+  // integrates the gap in one go, so the robot falls too).
   constexpr int kAttempts = 3;
   constexpr double kBrickStall_s = 0.25;
   for (int attempt = 1;; ++attempt) {
