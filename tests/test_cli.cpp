@@ -254,6 +254,29 @@ TEST_F(Cli, SweepSummariesTotalThePrecisionAndPeakX6OfTheirRuns) {
   EXPECT_FALSE(lj.contains("peak_abs_x6"));
 }
 
+TEST_F(Cli, RangeProgressLogsEachRunToStderr) {
+  const std::vector<std::string> args = {
+      "range", "--controller", "loc", "--dt",         "1e-3", "--duration",  "0.3", "--lo",
+      "10",    "--hi",         "20",  "--resolution", "2.5",  "--scan-step", "5",   "--json"};
+  const Result quiet = Run(args);
+  std::vector<std::string> with = args;
+  with.push_back("--progress");
+  const Result loud = Run(with);
+  ASSERT_EQ(loud.code, 0) << loud.err;
+  EXPECT_EQ(loud.out, quiet.out);  // the result itself is unchanged
+  const nlohmann::json j = nlohmann::json::parse(loud.out);
+  std::size_t probes = 0;
+  for (const auto& step : j.at("steps")) probes += step.at("runs").get<std::size_t>();
+  std::istringstream lines(loud.err);
+  std::size_t logged = 0;
+  for (std::string line; std::getline(lines, line);) {
+    EXPECT_EQ(line.rfind("range: dt = 0.001 s, ", 0), 0u) << line;
+    ++logged;
+  }
+  EXPECT_EQ(logged, probes);
+  EXPECT_GT(probes, 0u);
+}
+
 TEST_F(Cli, SimulateCsvFollowsDtAndDuration) {
   const fs::path csv = dir_ / "coarse.csv";
   const Result r = Run({"simulate", "--controller", "loc", "--pitch", "3", "--dt", "0.01",
@@ -495,6 +518,7 @@ const std::vector<BadInput>& BadInputs() {
       {"MonteCarloHiBeyondCriterion", {"montecarlo", "--pitch", "10", "--hi", "150"}, "--hi"},
       {"RangeHiBeyondCriterion", {"range", "--controller", "loc", "--hi", "180"}, "--hi"},
       {"RangeLoBeyondCriterion", {"range", "--controller", "loc", "--lo", "-140"}, "--lo"},
+      {"RangeHintOutsideLoHi", {"range", "--controller", "loc", "--hint", "95"}, "--hint"},
       {"BasinPitchRangeBeyondCriterion",
        {"basin", "--pitch-range", "-150:0:5", "--out", "{dir}/basin"},
        "--pitch-range"},

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -147,6 +148,50 @@ TEST(RangeSearch, TwrProbeRefusesWorkersBeyondItsPool) {
   const StabilityProbe probe = MakeTwrProbe(s, run, 1);
   EXPECT_NO_THROW(probe(10.0, 0));
   EXPECT_THROW(probe(10.0, 1), InputError);
+}
+
+TEST(RangeSearch, OnProbeSeesEveryProbeOnceAndOneAtATime) {
+  RangeSearchOptions o;
+  o.parallel.threads = 2;
+  std::atomic<int> inside{0};
+  int most_inside = 0;
+  std::vector<double> seen;  // unguarded: the search must serialise the calls
+  o.on_probe = [&](const RangeProbe& p) {
+    most_inside = std::max(most_inside, ++inside);
+    seen.push_back(p.pitch_deg);
+    --inside;
+  };
+  const RangeResult r = FindStabilisationLimit(Threshold(52.347), o);
+  EXPECT_EQ(most_inside, 1);
+  std::vector<double> probed;
+  for (const RangeProbe& p : r.probes) probed.push_back(p.pitch_deg);
+  std::sort(seen.begin(), seen.end());
+  std::sort(probed.begin(), probed.end());
+  EXPECT_EQ(seen, probed);
+}
+
+TEST(RangeSearch, TheLadderLogsEachProbeWithItsStep) {
+  TwrScenario s;
+  s.controller = ControllerKind::kLoc;
+  TwrRunOptions run;
+  run.sim.duration = 0.5;
+  RangeSearchOptions o;
+  o.lo_deg = 20.0;
+  o.hi_deg = 80.0;
+  o.resolution_deg = 5.0;
+  o.scan_step_deg = 20.0;
+  o.parallel.threads = 1;
+  StepLadderOptions ladder;
+  ladder.first_dt = 1e-3;
+  ladder.min_dt = 5e-4;
+  std::vector<double> steps;
+  ladder.on_probe = [&](double dt, const RangeProbe&) { steps.push_back(dt); };
+  const RangeLadderResult r = FindStabilisationLimitOverSteps(s, run, o, ladder);
+  ASSERT_EQ(r.steps.size(), 2u);
+  std::vector<double> expected;
+  for (const RangeAtStep& rung : r.steps)
+    expected.insert(expected.end(), rung.range.probes.size(), rung.dt);
+  EXPECT_EQ(steps, expected);
 }
 
 TEST(RangeSearch, ExceptionsInAProbeReachTheCaller) {

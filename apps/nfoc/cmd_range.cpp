@@ -1,5 +1,7 @@
+#include <cstdio>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -18,8 +20,9 @@ Command AddRange(CLI::App& app) {
     SamplingOptions sampling;
     double dt = 0.0, duration = 10.0, resolution = 0.01, lo = 0.0, hi = 90.0, scan_step = 2.5;
     double min_dt = 1.25e-5;
+    std::optional<double> hint;
     unsigned threads = 0;
-    bool json = false;
+    bool json = false, progress = false;
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand(
@@ -36,8 +39,15 @@ Command AddRange(CLI::App& app) {
   sub->add_option("--scan-step", o->scan_step, "coarse scan spacing [deg]")->capture_default_str();
   sub->add_option("--lo", o->lo, "lowest pitch searched [deg]")->capture_default_str();
   sub->add_option("--hi", o->hi, "highest pitch searched [deg]")->capture_default_str();
+  sub->add_option("--hint", o->hint,
+                  "a previous answer [deg] (say at twice the step): the first step brackets around "
+                  "it, widening until its ends are stable and unstable, instead of scanning --lo "
+                  "to --hi");
   sub->add_option("--threads", o->threads, "worker threads (0: every core)")->capture_default_str();
   sub->add_flag("--json", o->json, "print the result as JSON");
+  sub->add_flag("--progress", o->progress,
+                "print each run's step, pitch and verdict to stderr as it ends (a search at a "
+                "fine step can take hours; the result still comes at the end, on stdout)");
   return [o]() {
     TwrScenario scenario = o->scenario.Build();
     TwrRunOptions run;
@@ -48,11 +58,12 @@ Command AddRange(CLI::App& app) {
     search.resolution_deg = o->resolution;
     search.scan_step_deg = o->scan_step;
     search.parallel.threads = o->threads;
+    search.hint_deg = o->hint;
     search.parallel.progress_label = "range";
     // The library names lo and hi; a search outside the criterion's pitch range is refused
     // before any run.
     const auto flagged = [](auto&& f) {
-      return AsFlag("lo", "--lo", [&] { return AsFlag("hi", "--hi", f); });
+      return AsFlags({{"lo", "--lo"}, {"hi", "--hi"}, {"hint", "--hint"}}, f);
     };
     flagged([&] { search.Validate(); });
     StepLadderOptions ladder;
@@ -63,6 +74,13 @@ Command AddRange(CLI::App& app) {
       RequirePositiveFlag("--min-dt", o->min_dt);
       ladder.min_dt = o->min_dt;
     }
+    if (o->progress)
+      ladder.on_probe = [](double dt, const RangeProbe& p) {
+        const std::string n = DescribeRunNumerics(p.numerics);
+        fmt::print(stderr, "range: dt = {:g} s, {:g} deg: {}{}{}\n", dt, p.pitch_deg, p.verdict,
+                   n.empty() ? "" : "; ", n);
+        std::fflush(stderr);
+      };
     run.sim.dt = ladder.first_dt;
     o->sampling.Apply(o->scenario, scenario, run.sim);
     // Every rung's dt must divide the period too (checked again per rung).

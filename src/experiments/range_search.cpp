@@ -21,6 +21,11 @@ bool RangeSearchOptions::IsValid(std::string* why) const {
     if (FieldError e = internal::CheckPositive("scan_step", scan_step_deg)) return e;
     if (scan_step_deg < resolution_deg)
       return FieldError{"scan_step", "must be at least the resolution"};
+    if (hint_deg) {
+      if (FieldError e = internal::CheckFinite("hint", *hint_deg)) return e;
+      if (*hint_deg < lo_deg || *hint_deg > hi_deg)
+        return FieldError{"hint", fmt::format("must lie in [lo, hi] = [{}, {}]", lo_deg, hi_deg)};
+    }
     if ((hi_deg - lo_deg) / resolution_deg > 1e7)
       return FieldError{"resolution", "gives more than 1e7 grid points"};
     return {};
@@ -151,7 +156,17 @@ RangeResult Search(const StabilityProbe& probe, const RangeSearchOptions& o) {
 
 RangeResult FindStabilisationLimit(const StabilityProbe& probe, const RangeSearchOptions& o) {
   o.Validate();
-  RangeResult result = Search(probe, o);
+  StabilityProbe logged = probe;
+  if (o.on_probe) {
+    auto lock = std::make_shared<std::mutex>();
+    logged = [&probe, &o, lock](double pitch_deg, unsigned worker) {
+      RangeProbe p = probe(pitch_deg, worker);
+      const std::lock_guard<std::mutex> hold(*lock);
+      o.on_probe(p);
+      return p;
+    };
+  }
+  RangeResult result = Search(logged, o);
   for (const RangeProbe& p : result.probes) result.numerics.Add(p.numerics);
   return result;
 }

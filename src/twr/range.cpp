@@ -68,6 +68,8 @@ RangeLadderResult FindStabilisationLimitOverSteps(const TwrScenario& scenario,
     RangeSearchOptions o = options;
     if (!o.parallel.progress_label.empty())
       o.parallel.progress_label = fmt::format("{} dt={:g}", options.parallel.progress_label, dt);
+    if (ladder.on_probe)
+      o.on_probe = [&ladder, dt](const RangeProbe& p) { ladder.on_probe(dt, p); };
     // Finer steps start from the previous answer; the first step scans the whole interval.
     if (!out.steps.empty() && out.steps.back().range.last_stable_deg)
       o.hint_deg = out.steps.back().range.last_stable_deg;

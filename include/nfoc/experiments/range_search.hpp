@@ -17,6 +17,8 @@
 
 namespace nfoc {
 
+struct RangeProbe;
+
 struct RangeSearchOptions {
   double lo_deg = 0.0;   ///< the scan starts here (and must be stable for a bracket)
   double hi_deg = 90.0;  ///< and ends here
@@ -26,6 +28,9 @@ struct RangeSearchOptions {
   /// A previous answer (say at twice the step): skip the full scan and bracket around it,
   /// widening the bracket until its ends really are stable and unstable.
   std::optional<double> hint_deg;
+  /// Called with each probe as it finishes, one call at a time, before the search moves on: a
+  /// log for searches that run for hours (the result lists every probe only at the end).
+  std::function<void(const RangeProbe&)> on_probe;
   /// False, and "field: what was expected" in *why (when given), for the first field out of
   /// range; Validate() throws that as InputError(field, what).
   bool IsValid(std::string* why) const;

@@ -1,6 +1,7 @@
 #pragma once
 // The robot's stabilisation range: FindStabilisationLimit's probe for a TwrScenario, and the
 // range repeated at halved steps until it converges.
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,8 @@ struct RangeAtStep {
 struct StepLadderOptions {
   double first_dt = 1e-3;
   double min_dt = 1.25e-5;  ///< stop halving here even if not converged
+  /// RangeSearchOptions::on_probe with the rung's step [s]; it replaces the search's own.
+  std::function<void(double dt, const RangeProbe&)> on_probe;
 
   /// False, and "field: what was expected" in *why (when given), unless both steps are finite
   /// and > 0 (first_dt reported as "dt"); Validate() throws that as InputError(field, what).
