@@ -1,3 +1,4 @@
+#include <chrono>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -74,13 +75,25 @@ Command AddRange(CLI::App& app) {
       RequirePositiveFlag("--min-dt", o->min_dt);
       ladder.min_dt = o->min_dt;
     }
-    if (o->progress)
-      ladder.on_probe = [](double dt, const RangeProbe& p) {
-        const std::string n = DescribeRunNumerics(p.numerics);
-        fmt::print(stderr, "range: dt = {:g} s, {:g} deg: {}{}{}\n", dt, p.pitch_deg, p.verdict,
-                   n.empty() ? "" : "; ", n);
+    if (o->progress) {
+      // One short line per run: the precision histogram waits for the result.
+      const auto start = std::chrono::steady_clock::now();
+      ladder.on_probe = [start](double dt, const RangeProbe& p) {
+        std::string line = p.verdict;
+        const RunNumerics& n = p.numerics;
+        if (n.precision && n.precision->multiprecision_updates() > 0)
+          line += fmt::format("; {} multiprecision updates, up to {} bits",
+                              n.precision->multiprecision_updates(), n.precision->max_bits);
+        if (n.peak_abs_x6) line += fmt::format("; peak |x6| = {} V", n.peak_abs_x6->Format(3));
+        if (n.control_failures > 0)
+          line += n.proved_falls > 0 ? "; stopped by the controller, the fall proved"
+                                     : "; stopped by the controller";
+        const std::chrono::duration<double> since = std::chrono::steady_clock::now() - start;
+        fmt::print(stderr, "range: dt = {:g} s, {:g} deg: {} [{:.0f} s into the search]\n", dt,
+                   p.pitch_deg, line, since.count());
         std::fflush(stderr);
       };
+    }
     run.sim.dt = ladder.first_dt;
     o->sampling.Apply(o->scenario, scenario, run.sim);
     // Every rung's dt must divide the period too (checked again per rung).
