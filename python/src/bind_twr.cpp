@@ -284,7 +284,8 @@ metrics["fall_certificate"] (falls, by_s, steps, why: nfoc::CertifyFall from whe
   m.def(
       "range",
       [](const TwrScenario& scenario, double lo, double hi, double resolution, double scan_step,
-         std::optional<double> dt, double min_dt, double duration, unsigned threads) {
+         std::optional<double> dt, double min_dt, double duration, unsigned threads,
+         std::optional<double> hint) {
         TwrRunOptions run = RunOptions(dt.value_or(StepLadderOptions{}.first_dt), duration, "rk4");
         RangeSearchOptions search;
         search.lo_deg = lo;
@@ -292,6 +293,7 @@ metrics["fall_certificate"] (falls, by_s, steps, why: nfoc::CertifyFall from whe
         search.resolution_deg = resolution;
         search.scan_step_deg = scan_step;
         search.parallel.threads = threads;
+        search.hint_deg = hint;
         search.Validate();
         // As the CLI: a given dt is a ladder of one rung, none halves from 1 ms down to min_dt.
         StepLadderOptions ladder;
@@ -311,12 +313,13 @@ metrics["fall_certificate"] (falls, by_s, steps, why: nfoc::CertifyFall from whe
       py::arg("scenario"), py::kw_only(), py::arg("lo") = 0.0, py::arg("hi") = 90.0,
       py::arg("resolution") = 0.01, py::arg("scan_step") = 2.5, py::arg("dt") = 1e-3,
       py::arg("min_dt") = StepLadderOptions{}.min_dt, py::arg("duration") = 10.0,
-      py::arg("threads") = 0,
+      py::arg("threads") = 0, py::arg("hint") = py::none(),
       R"doc(The largest initial pitch (deg) stabilised, as `nfoc range --dt DT --json` (the same
 dict: last_stable_deg, first_unstable_deg, failure_verdict, runs, the precision counts and
 peak_abs_x6 of the runs where they apply, steps, ...). dt=None: as `nfoc range --json`, the
 search repeated at halved steps from 1 ms until the answer moves by at most the resolution
-(not below min_dt). threads=0: every core.)doc");
+(not below min_dt). threads=0: every core. hint: a previous answer (deg, within [lo, hi]) that
+the first step brackets instead of scanning lo..hi, as `--hint`.)doc");
 
   m.def(
       "basin",

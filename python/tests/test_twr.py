@@ -95,6 +95,16 @@ def test_range_is_the_cli_shape_and_near_the_paper():
     assert "precision" not in j  # LOC makes no Riccati updates to count
 
 
+def test_range_with_a_hint_lands_on_the_scanned_answer_in_fewer_runs():
+    scanned = twr.range(twr.Scenario("loc"), resolution=0.5, scan_step=5.0)
+    hinted = twr.range(twr.Scenario("loc"), resolution=0.5, scan_step=5.0,
+                       hint=scanned["last_stable_deg"] - 2.0)  # off by 2 deg: it widens
+    assert hinted["last_stable_deg"] == scanned["last_stable_deg"]
+    assert hinted["runs"] < scanned["runs"]
+    with pytest.raises(ValueError, match="hint"):
+        twr.range(twr.Scenario("loc"), hint=95.0)  # outside [lo, hi] = [0, 90]
+
+
 def test_saturated_nfoc_range_reports_its_numerics():
     # Three runs (0, 5, 10 deg) of 1 s at 2 ms: each makes 501 updates (t = 0 included).
     j = twr.range(twr.Scenario("nfoc", saturation="ev3"), lo=0.0, hi=10.0, scan_step=5.0,
