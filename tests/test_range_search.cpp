@@ -101,6 +101,20 @@ TEST(RangeSearch, SameAnswerWithOneOrTwoThreadsAndWithAHint) {
   EXPECT_LT(calls.load(), static_cast<int>(one.probes.size()) / 2);
 }
 
+TEST(RangeSearch, NoPitchRunsTwice) {
+  // A hint 10 deg off widens the bracket four times, each time keeping one end of the last.
+  for (double hint : {42.0, 62.0, 52.3}) {
+    RangeSearchOptions o;
+    o.hint_deg = hint;
+    const RangeResult r = FindStabilisationLimit(Threshold(52.347), o);
+    std::vector<double> pitches;
+    for (const RangeProbe& p : r.probes) pitches.push_back(p.pitch_deg);
+    std::sort(pitches.begin(), pitches.end());
+    EXPECT_EQ(std::adjacent_find(pitches.begin(), pitches.end()), pitches.end()) << hint;
+    EXPECT_NEAR(*r.last_stable_deg, 52.34, 1e-9) << hint;
+  }
+}
+
 TEST(RangeSearch, EdgesOfTheInterval) {
   RangeSearchOptions o;
   const RangeResult all = FindStabilisationLimit(Threshold(1000.0), o);

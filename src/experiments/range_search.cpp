@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <memory>
 #include <mutex>
 
@@ -49,6 +50,26 @@ RangeResult Search(const StabilityProbe& probe, const RangeSearchOptions& o) {
   // caller may have chosen as the last start its probe accepts.
   auto at = [&](long i) { return std::min(o.hi_deg, o.lo_deg + static_cast<double>(i) * res); };
 
+  // Each grid point runs at most once: the hint's widening keeps one end of the last bracket.
+  std::map<long, RangeProbe> known;
+  auto run = [&](const std::vector<long>& points, const ParallelOptions& parallel) {
+    std::vector<long> missing;
+    for (long i : points)
+      if (!known.count(i) && std::find(missing.begin(), missing.end(), i) == missing.end())
+        missing.push_back(i);
+    std::vector<RangeProbe> got(missing.size());
+    ParallelFor(
+        missing.size(), [&](std::size_t k, unsigned w) { got[k] = probe(at(missing[k]), w); },
+        parallel);
+    for (std::size_t k = 0; k < missing.size(); ++k) {
+      result.probes.push_back(got[k]);
+      known.emplace(missing[k], got[k]);
+    }
+    std::vector<RangeProbe> out;
+    for (long i : points) out.push_back(known.at(i));
+    return out;
+  };
+
   long good = 0, bad = 0;
   std::string bad_verdict;
   if (o.hint_deg) {
@@ -57,11 +78,7 @@ RangeResult Search(const StabilityProbe& probe, const RangeSearchOptions& o) {
     long width = std::max(2L, std::lround(0.25 / res));
     long lo_i = std::max(0L, h - width), hi_i = std::min(grid_max, h + width);
     for (;;) {
-      std::vector<long> ends = {lo_i, hi_i};
-      std::vector<RangeProbe> got(2);
-      ParallelFor(
-          2, [&](std::size_t k, unsigned w) { got[k] = probe(at(ends[k]), w); }, o.parallel);
-      result.probes.insert(result.probes.end(), got.begin(), got.end());
+      const std::vector<RangeProbe> got = run({lo_i, hi_i}, o.parallel);
       const bool lo_ok = got[0].stable || lo_i == 0;
       const bool hi_ok = !got[1].stable || hi_i == grid_max;
       if (lo_ok && hi_ok) {
@@ -92,11 +109,7 @@ RangeResult Search(const StabilityProbe& probe, const RangeSearchOptions& o) {
     std::vector<long> scan;
     for (long i = 0; i < grid_max; i += scan_stride) scan.push_back(i);
     scan.push_back(grid_max);
-    std::vector<RangeProbe> scanned(scan.size());
-    ParallelFor(
-        scan.size(), [&](std::size_t k, unsigned w) { scanned[k] = probe(at(scan[k]), w); },
-        o.parallel);
-    result.probes = scanned;
+    const std::vector<RangeProbe> scanned = run(scan, o.parallel);
 
     std::size_t first_fail = scan.size();
     for (std::size_t k = 0; k < scan.size(); ++k)
@@ -132,10 +145,7 @@ RangeResult Search(const StabilityProbe& probe, const RangeSearchOptions& o) {
       if (cuts[0] == good) cuts[0] = good + 1;
       if (cuts[1] <= cuts[0]) cuts[1] = cuts[0] + 1;
     }
-    std::vector<RangeProbe> got(cuts.size());
-    ParallelFor(
-        cuts.size(), [&](std::size_t k, unsigned w) { got[k] = probe(at(cuts[k]), w); }, inner);
-    for (const auto& g : got) result.probes.push_back(g);
+    const std::vector<RangeProbe> got = run(cuts, inner);
     // The lowest failing cut bounds the bracket from above; stable cuts below it from below.
     for (std::size_t k = 0; k < cuts.size(); ++k) {
       if (!got[k].stable) {
