@@ -1,7 +1,9 @@
 // The range search on probes whose boundary is known exactly.
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -102,7 +104,7 @@ TEST(RangeSearch, SameAnswerWithOneOrTwoThreadsAndWithAHint) {
 }
 
 TEST(RangeSearch, NoPitchRunsTwice) {
-  // A hint 10 deg off widens the bracket four times, each time keeping one end of the last.
+  // A hint 10 deg off widens the bracket several times, each time keeping one end of the last.
   for (double hint : {42.0, 62.0, 52.3}) {
     RangeSearchOptions o;
     o.hint_deg = hint;
@@ -173,6 +175,8 @@ TEST(RangeSearch, OnProbeSeesEveryProbeOnceAndOneAtATime) {
   o.on_probe = [&](const RangeProbe& p) {
     most_inside = std::max(most_inside, ++inside);
     seen.push_back(p.pitch_deg);
+    // Held open a while, so that unserialised calls from the two workers would overlap here.
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
     --inside;
   };
   const RangeResult r = FindStabilisationLimit(Threshold(52.347), o);

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
-#include <memory>
 #include <mutex>
 
 #include <fmt/format.h>
@@ -167,11 +166,11 @@ RangeResult Search(const StabilityProbe& probe, const RangeSearchOptions& o) {
 RangeResult FindStabilisationLimit(const StabilityProbe& probe, const RangeSearchOptions& o) {
   o.Validate();
   StabilityProbe logged = probe;
+  std::mutex lock;  // outlives `logged`, which lives only for this call
   if (o.on_probe) {
-    auto lock = std::make_shared<std::mutex>();
-    logged = [&probe, &o, lock](double pitch_deg, unsigned worker) {
+    logged = [&probe, &o, &lock](double pitch_deg, unsigned worker) {
       RangeProbe p = probe(pitch_deg, worker);
-      const std::lock_guard<std::mutex> hold(*lock);
+      const std::lock_guard<std::mutex> hold(lock);
       o.on_probe(p);
       return p;
     };
