@@ -14,7 +14,9 @@
 #include "nfoc/model/linear_plant.hpp"
 #include "nfoc/riccati/care.hpp"
 #include "nfoc/riccati/care_multiprecision.hpp"
+#include "nfoc/sim/run_numerics.hpp"
 #include "nfoc/twr/scenario.hpp"
+#include "nfoc/twr/sweep_json.hpp"
 
 namespace nfoc {
 namespace {
@@ -292,7 +294,8 @@ TEST(PrecisionOptions, ParseAndValidate) {
 // within 0.1 s, where double cannot certify any update, and the multiprecision path follows it
 // through to a balanced robot. dt = 2.5e-4 s, the coarsest step RK4 is stable at (the loop has a
 // pole near -6.8e3 rad/s), to keep the test to seconds.
-TwrRunResult Saturated60(const PrecisionOptions& precision) {
+TwrRunResult Saturated60(const PrecisionOptions& precision, double dt = 2.5e-4,
+                         double duration = 10.0) {
   TwrScenario s;
   s.saturation_V = kMaxonEc60Volts;
   s.precision = precision;
@@ -301,8 +304,33 @@ TwrRunResult Saturated60(const PrecisionOptions& precision) {
   if (!e) throw std::runtime_error(why.BriefReport());
   TwrRunOptions o;
   o.pitch_deg = 60.0;
-  o.sim.dt = 2.5e-4;
+  o.sim.dt = dt;
+  o.sim.duration = duration;
   return e->Run(o);
+}
+
+// x6' = w, w = -K x_c with K's x6 row ~ x6 past the limit: the held step multiplies x6 by about
+// 1 - a dt, a = -w / x6 of order 5e3 /s in the windup. So the step measure is a dt, and halves
+// with dt where a does not move: the half step resolves the windup a little further (x6 winds to
+// 1e69 rather than 1e64), so a's peak grows and the ratio is above one half. Measured 0.905 and
+// 0.563 (ratio 0.62); first order allows [0.5, 0.75].
+TEST(SaturatedNfoc, TheX6StepMeasuresHowWellTheStepResolvesTheWindup) {
+  const TwrRunResult coarse = Saturated60(PrecisionOptions{}, 2.5e-4, 0.5);
+  const TwrRunResult fine = Saturated60(PrecisionOptions{}, 1.25e-4, 0.5);
+  const RunNumerics c = coarse.numerics(), f = fine.numerics();
+  ASSERT_TRUE(c.max_x6_step && f.max_x6_step);
+  EXPECT_GT(*c.max_x6_step, kResolvedX6Step) << "2.5e-4 s does not resolve this windup";
+  const double ratio = *f.max_x6_step / *c.max_x6_step;
+  EXPECT_GE(ratio, 0.5);
+  EXPECT_LE(ratio, 0.75);
+  EXPECT_LT(*c.max_x6_step, 1.0) << "no step reverses x6 from 60 deg";
+  EXPECT_EQ(c.x6_step_reversals, 0);
+  // A sweep keeps the largest.
+  RunNumerics total = f;
+  total.Add(c);
+  EXPECT_EQ(*total.max_x6_step, *c.max_x6_step);
+  EXPECT_NE(DescribeRunNumerics(c).find("the step does not resolve the windup"), std::string::npos)
+      << DescribeRunNumerics(c);
 }
 
 TEST(SaturatedNfoc, FollowsTheWindupAndComesOutStableAtTwoPrecisions) {

@@ -121,6 +121,59 @@ TEST(RangeExtension, TheScaledRunIsTheExactUnscaledOneUpAndDown) {
   EXPECT_EQ(s.summary.last_exponent, 0);
 }
 
+// u = (f - 1) / dt x: each held step multiplies x by f (RK4 of x' = u with u held is x + dt u).
+class Multiply final : public Controller {
+ public:
+  Multiply(double dt, double f) : c_((f - 1.0) / dt) {}
+  Eigen::Index state_dim() const override { return 1; }
+  Eigen::Index input_dim() const override { return 1; }
+  std::string name() const override { return "multiply"; }
+  bool Compute(const ConstVecRef& x, VecRef u) override {
+    u(0) = c_ * x(0);
+    return true;
+  }
+  bool follows_scaled_state() const override { return true; }
+  bool ComputeScaled(const ConstVecRef& s, int, VecRef u) override { return Compute(s, u); }
+  void Reset() override {}
+  const Eigen::MatrixXd& gain() const override { return K_; }
+  const CareSummary& last_summary() const override { return summary_; }
+
+ private:
+  double c_;
+  Eigen::MatrixXd K_ = Eigen::MatrixXd::Zero(1, 1);
+  CareSummary summary_;
+};
+
+TEST(RangeExtension, TheExtendedStepIsTheRelativeChangePerStepAcrossRescalings) {
+  const Integrator1 plant;
+  SimulationOptions o;
+  o.dt = 0.25;
+  o.duration = 0.25 * 5200;
+  o.state_limit = std::numeric_limits<double>::max();
+  // Doubling (a change of 1 a step, through the rescalings at 2^960 where the sample's exponent
+  // moves by 512) and then halving (0.5): the largest is 1, exactly, and x never changes sign.
+  for (const Record record : {Record::kTrajectory, Record::kSummary}) {
+    o.record = record;
+    DoubleThenHalve c(o.dt, 3000, true);
+    const SimulationResult r = Simulate(plant, c, Eigen::VectorXd::Ones(1), o);
+    ASSERT_EQ(r.status, RunStatus::kCompleted) << r.reason;
+    ASSERT_GT(r.max_exponent, 0);
+    EXPECT_EQ(r.max_relative_extended_step, 1.0);
+    EXPECT_EQ(r.extended_step_reversals, 0);
+  }
+  // x -> -2 x: a change of 3 (x + dt u rounds within an ulp of -2 x) and a reversal every step.
+  o.record = Record::kSummary;
+  o.duration = 0.25 * 100;
+  Multiply flip(o.dt, -2.0);
+  const SimulationResult r = Simulate(plant, flip, Eigen::VectorXd::Ones(1), o);
+  ASSERT_EQ(r.status, RunStatus::kCompleted) << r.reason;
+  EXPECT_NEAR(r.max_relative_extended_step, 3.0, 1e-12);
+  EXPECT_EQ(r.extended_step_reversals, 100);
+  // A plant without an extended state measures nothing.
+  SimulationResult none;
+  EXPECT_EQ(none.max_relative_extended_step, 0.0);
+}
+
 TEST(RangeExtension, AControllerThatDoesNotFollowMeetsTheStateLimit) {
   const Integrator1 plant;
   SimulationOptions o;

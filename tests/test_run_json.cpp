@@ -33,6 +33,7 @@ TEST(RunJson, AStableRunSaysSoWithItsSettlingAndNoWindupFields) {
   EXPECT_TRUE(j["settling_time_s"].is_number());
   EXPECT_EQ(j["final_state"].size(), 5u);
   EXPECT_FALSE(j.contains("peak_abs_x6"));
+  EXPECT_FALSE(j.contains("max_x6_step"));
   EXPECT_FALSE(j.contains("precision")) << "LOC has no Riccati updates to count";
   const std::string text = TwrRunReport(r);
   std::istringstream lines(text);
@@ -56,6 +57,11 @@ TEST(RunJson, AWoundUpRunGivesItsPeakX6AndItsPrecisionCounts) {
   ASSERT_TRUE(j.contains("precision"));
   EXPECT_FALSE(j["precision"]["multiprecision"].empty());
   EXPECT_EQ(j["final_state"].size(), 6u);
+  ASSERT_TRUE(j.contains("max_x6_step"));
+  const double step = j["max_x6_step"].get<double>();
+  EXPECT_GT(step, 0.0);
+  EXPECT_EQ(j["x6_step_resolved"].get<bool>(), step <= kResolvedX6Step);
+  EXPECT_GE(j["x6_step_reversals"].get<long>(), 0);
   EXPECT_NE(TwrRunReport(r).find("peak |x6| = "), std::string::npos);
   EXPECT_EQ(DescribePrecisionCounts(*r.precision).rfind("updates: ", 0), 0u);
 }

@@ -85,6 +85,8 @@ Command AddRange(CLI::App& app) {
           line += fmt::format("; {} multiprecision updates, up to {} bits",
                               n.precision->multiprecision_updates(), n.precision->max_bits);
         if (n.peak_abs_x6) line += fmt::format("; peak |x6| = {} V", n.peak_abs_x6->Format(3));
+        if (n.max_x6_step)
+          line += fmt::format("; largest x6 step {:.2g} of itself", *n.max_x6_step);
         if (n.control_failures > 0)
           line += n.proved_falls > 0 ? "; stopped by the controller, the fall proved"
                                      : "; stopped by the controller";

@@ -80,8 +80,8 @@ std::uint64_t ParseSeed(const std::string& text) {
 }
 
 // [has counts, double updates, max bits, has x6, peak x6's mantissa, pairs, its exponent,
-// control failures, proved falls, (bits, count) * pairs]: every count is below 2^53, so doubles
-// carry them exactly.
+// control failures, proved falls, has the x6 step, max x6 step, x6 step reversals, (bits,
+// count) * pairs]: every count is below 2^53, so doubles carry them exactly.
 std::vector<double> PackNumerics(const RunNumerics& n) {
   const ScaledValue x6 = n.peak_abs_x6.value_or(ScaledValue{});
   std::vector<double> w = {n.precision ? 1.0 : 0.0,
@@ -92,7 +92,10 @@ std::vector<double> PackNumerics(const RunNumerics& n) {
                            0.0,
                            static_cast<double>(x6.exponent),
                            static_cast<double>(n.control_failures),
-                           static_cast<double>(n.proved_falls)};
+                           static_cast<double>(n.proved_falls),
+                           n.max_x6_step ? 1.0 : 0.0,
+                           n.max_x6_step.value_or(0.0),
+                           static_cast<double>(n.x6_step_reversals)};
   if (n.precision) {
     w[1] = static_cast<double>(n.precision->double_updates);
     w[2] = n.precision->max_bits;
@@ -106,7 +109,7 @@ std::vector<double> PackNumerics(const RunNumerics& n) {
 }
 
 RunNumerics UnpackNumerics(const std::vector<double>& w) {
-  constexpr std::size_t head = 9;
+  constexpr std::size_t head = 12;
   if (w.size() < head || w.size() != head + 2 * static_cast<std::size_t>(w[5]))
     throw std::runtime_error(fmt::format("a run summary of {} words is malformed", w.size()));
   RunNumerics n;
@@ -120,6 +123,8 @@ RunNumerics UnpackNumerics(const std::vector<double>& w) {
   if (w[3] != 0.0) n.peak_abs_x6 = ScaledValue{w[4], static_cast<int>(w[6])};
   n.control_failures = static_cast<long>(w[7]);
   n.proved_falls = static_cast<long>(w[8]);
+  if (w[9] != 0.0) n.max_x6_step = w[10];
+  n.x6_step_reversals = static_cast<long>(w[11]);
   return n;
 }
 

@@ -256,6 +256,7 @@ saturation in volts, or 'ev3' (8.3 V), 'maxon' (48 V). NFOC only: sdc 'paper', '
           py::gil_scoped_release release;
           r = e->Run(run);
         }
+        const RunNumerics numerics = r.numerics();
         PySimulation s;
         s.result = std::move(r.sim);
         s.stable = r.stable;
@@ -270,6 +271,10 @@ saturation in volts, or 'ev3' (8.3 V), 'maxon' (48 V). NFOC only: sdc 'paper', '
           f["why"] = r.fall->why;
           s.metrics["fall_certificate"] = f;
         }
+        if (numerics.max_x6_step) {
+          s.metrics["max_x6_step"] = *numerics.max_x6_step;
+          s.metrics["x6_step_reversals"] = numerics.x6_step_reversals;
+        }
         return s;
       },
       py::arg("scenario"), py::arg("pitch_deg"), py::arg("pitch_rate_deg_s") = 0.0,
@@ -279,7 +284,10 @@ saturation in volts, or 'ev3' (8.3 V), 'maxon' (48 V). NFOC only: sdc 'paper', '
 stability criterion (10 s, |psi| <= 135 deg throughout, |psi(T)| < 1 deg, |psi_dot(T)| < 5
 deg/s). x is in error coordinates (x1 = theta - r), SI. Returns nfoc.SimulationResult with
 stable, verdict and metrics; a run the controller stopped under a voltage limit has
-metrics["fall_certificate"] (falls, by_s, steps, why: nfoc::CertifyFall from where it stopped).)doc");
+metrics["fall_certificate"] (falls, by_s, steps, why: nfoc::CertifyFall from where it stopped),
+and an augmented plant metrics["max_x6_step"] and ["x6_step_reversals"] (the largest relative
+change of x6 over one step past the voltage limit, and the steps that reversed it: above 0.1
+the step does not resolve the windup).)doc");
 
   m.def(
       "range",

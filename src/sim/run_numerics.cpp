@@ -11,6 +11,9 @@ void RunNumerics::Add(const RunNumerics& other) {
   }
   if (other.peak_abs_x6 && (!peak_abs_x6 || ScaledValue::AbsLess(*peak_abs_x6, *other.peak_abs_x6)))
     peak_abs_x6 = other.peak_abs_x6;
+  if (other.max_x6_step && (!max_x6_step || *max_x6_step < *other.max_x6_step))
+    max_x6_step = other.max_x6_step;
+  x6_step_reversals += other.x6_step_reversals;
   control_failures += other.control_failures;
   proved_falls += other.proved_falls;
 }

@@ -222,6 +222,7 @@ class Recorder {
         dt_(options.dt),
         full_(options.record == Record::kTrajectory),
         ext_(plant.extended_state()),
+        ext_scale_(plant.extended_state_scale()),
         r_(r) {
     const Eigen::Index n = plant.state_dim(), m = plant.input_dim();
     const Eigen::Index mv = plant.physical_input_dim();
@@ -257,6 +258,7 @@ class Recorder {
           std::isnan(a.mantissa))
         r_.peak_abs_extended = a;
       r_.max_exponent = std::max(r_.max_exponent, exponent);
+      ExtendedStep(x(ext_), exponent);
     }
     if (full_) {
       Trajectory& tr = r_.trajectory;
@@ -320,6 +322,21 @@ class Recorder {
   }
 
  private:
+  // The step from the last sample to x_i = s 2^E: the exponents differ by a multiple of
+  // kScaleStep at most once a step, so s 2^(E - E_last) stays in double's range.
+  void ExtendedStep(double s, int exponent) {
+    if (has_last_ && last_ext_ != 0.0 &&
+        (last_ext_exponent_ > 0 || std::abs(last_ext_) > ext_scale_)) {
+      const double now = std::ldexp(s, exponent - last_ext_exponent_);
+      const double change = std::abs(now - last_ext_) / std::abs(last_ext_);
+      if (change > r_.max_relative_extended_step) r_.max_relative_extended_step = change;
+      if (now != 0.0 && std::signbit(now) != std::signbit(last_ext_)) ++r_.extended_step_reversals;
+    }
+    has_last_ = true;
+    last_ext_ = s;
+    last_ext_exponent_ = exponent;
+  }
+
   void PhysicalInput(const Eigen::VectorXd& x, const Eigen::VectorXd& u, int exponent,
                      VecRef v) const {
     if (exponent == 0)
@@ -332,11 +349,15 @@ class Recorder {
   const double dt_;
   const bool full_;
   const Eigen::Index ext_;
+  const double ext_scale_;
   SimulationResult& r_;
   std::vector<Eigen::Index> rows_;
   std::vector<double> thresholds_;
   double fraction_ = 0.0;
   bool first_ = true;
+  bool has_last_ = false;
+  double last_ext_ = 0.0;  // the extended state's last sample, s 2^E
+  int last_ext_exponent_ = 0;
 };
 
 // The sampled-data loop (SimulationOptions::control_period > 0) after x0 passed CheckState: the

@@ -884,6 +884,11 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
     const double rounding = max_pitch_difference(at_tight, at_fixed);
     const double tolerance = same_dt == ladder.end() ? std::numeric_limits<double>::quiet_NaN()
                                                      : max_pitch_difference(same_dt->run, at_tight);
+    // How far each RK4 rung is from resolving x6's own motion (RunNumerics::max_x6_step).
+    std::vector<std::string> x6_steps;
+    for (std::size_t i = 0; i < steps.size(); ++i)
+      if (const auto m = ladder[i].run.numerics().max_x6_step)
+        x6_steps.push_back(fmt::format("{:.0f} % at {:g} s", 100.0 * *m, steps[i]));
     std::vector<Series> shown = ladder;
     fig.TimeSeries("fig19dt", "Beside Figure 19: NFOC at 48 V from 60 deg at several steps", shown);
     Claim c;
@@ -896,9 +901,11 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
     c.ours = fmt::format(
         "from 60 deg, the largest pitch difference over {:g} s: {}; at dt {:g}, auto precision "
         "against a fixed {} bits, both certified to a relative residual of {:g}: {:.3g} deg "
-        "(rounding); the default bound 1e-12 against {:g}, both auto: {:.3g} deg; every run {}",
+        "(rounding); the default bound 1e-12 against {:g}, both auto: {:.3g} deg; every run {}; "
+        "x6's largest change in one held step {} (resolved at {:.0f} % or less)",
         duration, diffs, rounding_dt, fixed.precision.bits, kTightResidual, rounding,
-        kTightResidual, tolerance, all_stable ? "stable" : "NOT all stable (see the figure)");
+        kTightResidual, tolerance, all_stable ? "stable" : "NOT all stable (see the figure)",
+        fmt::join(x6_steps, ", "), 100.0 * kResolvedX6Step);
     c.settings = fmt::format("{}; RK4 steps {}{}", nfoc48.Describe(), fmt::join(steps, ", "),
                              o.quick ? "" : ", and the adaptive integrator (outputs every 1e-4 s)");
     const bool rounding_negligible = rounding < 1e-6;
@@ -906,8 +913,11 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
         "ours: the rounding's share is {} ({:.3g} deg), the certificate's bound's {:.3g} deg (each "
         "P is certified only to it, from starts that differ between runs). Holding the control "
         "over a step is a first-order error; the differences between successive steps shrink "
-        "by {} per rung{}. The ranges count outcomes (stable or not), and their step ladders "
-        "settle those",
+        "by {} per rung{}. x6' = w with w = -a x6 + ..., a up to some 5e3 /s here: the held step "
+        "multiplies x6 by 1 - a dt where the loop itself multiplies it by exp(-a dt), so the "
+        "step resolves the windup only once a dt is small (from 60 deg the peak |x6| is 1e64 at "
+        "2.5e-4 s and 1e76 at 7.8e-6 s, BENCHMARKS.md section 4). The ranges count outcomes "
+        "(stable or not), and their step ladders settle those",
         rounding_negligible ? "negligible" : "NOT negligible", rounding, tolerance,
         fmt::join(ratios, ", "),
         first_order ? ", close to a first-order error's" : ", NOT as a first-order error would");

@@ -104,6 +104,10 @@ RunNumerics TwrRunResult::numerics() const {
   RunNumerics n;
   n.precision = precision;
   n.peak_abs_x6 = metrics.peak_abs_x6;
+  if (sim.peak_abs_extended && metrics.peak_abs_x6) {
+    n.max_x6_step = sim.max_relative_extended_step;
+    n.x6_step_reversals = sim.extended_step_reversals;
+  }
   n.control_failures = sim.status == RunStatus::kControlFailed ? 1 : 0;
   n.proved_falls = fall && fall->falls ? 1 : 0;
   return n;

@@ -1,5 +1,6 @@
 #include "nfoc/twr/sweep_json.hpp"
 
+#include <cmath>
 #include <string>
 
 #include <fmt/format.h>
@@ -23,6 +24,11 @@ nlohmann::json RunNumericsJson(const RunNumerics& n) {
     // A JSON number past double's range would read back as inf (or fail): null, and the log.
     j["peak_abs_x6"] = NumberOrNull(n.peak_abs_x6->ToDouble());
     j["log10_peak_abs_x6"] = n.peak_abs_x6->Log10Abs();
+  }
+  if (n.max_x6_step) {
+    j["max_x6_step"] = NumberOrNull(*n.max_x6_step);
+    j["x6_step_reversals"] = n.x6_step_reversals;
+    j["x6_step_resolved"] = *n.max_x6_step <= kResolvedX6Step;
   }
   if (n.precision) {
     j["control_failures"] = n.control_failures;
@@ -63,6 +69,29 @@ nlohmann::json TwrRunResultJson(const TwrRunResult& r) {
   return j;
 }
 
+namespace {
+
+std::string FormatShare(double x) {
+  if (!std::isfinite(x)) return "an unbounded share";
+  return x < 10.0 ? fmt::format("{:.0f} %", 100.0 * x) : fmt::format("{:.3g} times", x);
+}
+
+// "x6 moved by up to 90 % of itself in one step: above 10 %, ...", empty without the measure.
+std::string DescribeX6Step(const RunNumerics& n) {
+  if (!n.max_x6_step || !(*n.max_x6_step > 0.0)) return "";
+  std::string out =
+      fmt::format("x6 moved by up to {} of itself in one step", FormatShare(*n.max_x6_step));
+  if (n.x6_step_reversals > 0)
+    out += fmt::format(" ({} step{} reversed it)", n.x6_step_reversals,
+                       n.x6_step_reversals == 1 ? "" : "s");
+  if (!(*n.max_x6_step <= kResolvedX6Step))
+    out += fmt::format(": above {}, the step does not resolve the windup",
+                       FormatShare(kResolvedX6Step));
+  return out;
+}
+
+}  // namespace
+
 std::string TwrRunReport(const TwrRunResult& r) {
   const TwrMetrics& mt = r.metrics;
   auto settled = [](std::optional<double> v) {
@@ -83,7 +112,11 @@ std::string TwrRunReport(const TwrRunResult& r) {
       r.verdict, fixed(mt.peak_voltage_V, 2), fixed(mt.peak_pitch_rate_deg_s, 1),
       fixed(mt.peak_pitch_deg, 2), settled(mt.pitch_settling_time_s),
       settled(mt.theta_settling_time_s), fixed(mt.final_state(0), 4), sci(mt.final_state(2)));
-  if (mt.peak_abs_x6) out += fmt::format("  peak |x6| = {}\n", mt.peak_abs_x6->Format(3));
+  if (mt.peak_abs_x6) {
+    const std::string step = DescribeX6Step(r.numerics());
+    out += fmt::format("  peak |x6| = {}{}\n", mt.peak_abs_x6->Format(3),
+                       step.empty() ? "" : "; " + step);
+  }
   return out;
 }
 
@@ -98,6 +131,8 @@ std::string DescribeRunNumerics(const RunNumerics& n) {
   std::string out = n.precision ? DescribePrecisionCounts(*n.precision) : "";
   if (n.peak_abs_x6)
     out += fmt::format("{}peak |x6| = {} V", out.empty() ? "" : "; ", n.peak_abs_x6->Format(3));
+  if (const std::string step = DescribeX6Step(n); !step.empty())
+    out += (out.empty() ? "" : "; ") + step;
   if (n.control_failures > 0)
     out += fmt::format("{}{} run{} stopped by the controller, {} of them proved falls",
                        out.empty() ? "" : "; ", n.control_failures,

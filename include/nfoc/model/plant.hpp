@@ -56,6 +56,10 @@ class SdcPlant {
   /// With E = 0 each must equal its unscaled form. A controller's cost x'Qx + u'Ru, divided by
   /// 2^2E, is s' D_q Q D_q s + u_s' R u_s with D_q = 2^-E D: exponents -E except 0 at i.
   virtual Eigen::Index extended_state() const { return -1; }
+  /// Where |x_i| is above this, the extended state's one-step relative change counts in
+  /// SimulationResult's step measures (the saturation plant: lambda, past which x6 is windup;
+  /// below it x6 is an ordinary state that passes through zero). 0: every nonzero sample counts.
+  virtual double extended_state_scale() const { return 0.0; }
   virtual void FactoriseScaled(const ConstVecRef& s, int /*exponent*/, MatRef A, MatRef B) const {
     Factorise(s, A, B);
   }

@@ -41,6 +41,7 @@ class SaturationAugmentedPlant final : public SdcPlant {
   /// With E > 0 |x6| is at least 2^(384 + E) >> lambda (Simulate's thresholds), so phi(x6) =
   /// sign(x6) lambda; x6's column of A_s is B(x) d phi(x6) / s, and B_s = (0, .., 0, 1).
   Eigen::Index extended_state() const override { return n_; }
+  double extended_state_scale() const override { return sat_.lambda; }
   void FactoriseScaled(const ConstVecRef& s, int exponent, MatRef A, MatRef B) const override;
   void DynamicsScaled(const ConstVecRef& s, int exponent, const ConstVecRef& w,
                       VecRef sdot) const override;

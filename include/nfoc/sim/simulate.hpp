@@ -169,6 +169,15 @@ struct SimulationResult {
   /// range (either record), and the largest exponent the run reached (0: never scaled).
   std::optional<ScaledValue> peak_abs_extended;
   int max_exponent = 0;
+  /// A plant with an extended state: the largest relative change |x_i(t_k+1) - x_i(t_k)| /
+  /// |x_i(t_k)| over one step from |x_i(t_k)| > SdcPlant::extended_state_scale(), and how many
+  /// such steps changed its sign. They say whether the step resolves x_i's motion: the
+  /// saturated robot's x6' = w with w = -a x6 + ... held over a step multiplies x6 by 1 - a dt
+  /// where the continuous loop multiplies it by exp(-a dt), so the wound-up path owes a
+  /// relative error of about a dt / 2 per step to dt, and a reversal (a dt > 1) is the step's
+  /// alone: x6 = s exp(-a t) never changes sign.
+  double max_relative_extended_step = 0.0;
+  long extended_step_reversals = 0;
 };
 
 /// Range extension: when the plant has an extended state i, its controller

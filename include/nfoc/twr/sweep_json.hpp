@@ -21,9 +21,10 @@ namespace nfoc {
 /// {"double": N, "multiprecision": {"128": N, ...}, "max_bits": B}
 nlohmann::json PrecisionCountsJson(const PrecisionCounts& c);
 
-/// {"precision": PrecisionCountsJson, "peak_abs_x6": V}, each only when the runs had it (NFOC
-/// runs count precisions; saturation-augmented plants have an x6): an object to merge into
-/// another with update().
+/// {"precision": PrecisionCountsJson, "peak_abs_x6": V, "max_x6_step": c,
+/// "x6_step_reversals": N, "x6_step_resolved": c <= kResolvedX6Step}, each only when the runs
+/// had it (NFOC runs count precisions; saturation-augmented plants have an x6): an object to
+/// merge into another with update().
 nlohmann::json RunNumericsJson(const RunNumerics& n);
 
 /// One run's outcome, as `nfoc simulate --json` prints it under its flags: stable, verdict,
@@ -33,8 +34,8 @@ nlohmann::json RunNumericsJson(const RunNumerics& n);
 nlohmann::json TwrRunResultJson(const TwrRunResult& r);
 
 /// The lines `nfoc simulate` prints about the run: the verdict, peaks, settling times, final
-/// theta and psi, and peak |x6| (augmented plants); each starts with two spaces and ends with a
-/// newline. Non-finite values read "non-finite".
+/// theta and psi, and peak |x6| with the largest one-step change of x6 (augmented plants); each
+/// starts with two spaces and ends with a newline. Non-finite values read "non-finite".
 std::string TwrRunReport(const TwrRunResult& r);
 
 /// "updates: N in double, N at B bits, ...; highest precision B bits".
