@@ -65,6 +65,20 @@ def test_saturated_scenario_keeps_the_voltage_within_the_limit():
     assert np.abs(r.v).max() <= 8.3 + 1e-9
 
 
+def test_a_wound_up_run_says_whether_the_step_resolved_x6():
+    # 48 V from 60 deg for 0.3 s (the windup peaks at 0.17 s): x6 changes by a dt of itself per
+    # held step, a ~ 4e3 /s here, so 2.5e-4 s is far from resolving it and a quarter of the
+    # step gets about a quarter of the change (measured 0.90 and 0.31; first order, with a's
+    # peak moving a little, allows 0.2 to 0.45 of it).
+    s = twr.Scenario("nfoc", saturation=48)
+    coarse = twr.run(s, 60.0, dt=2.5e-4, duration=0.3).metrics
+    fine = twr.run(s, 60.0, dt=6.25e-5, duration=0.3).metrics
+    assert coarse["max_x6_step"] > 0.1
+    assert 0.2 <= fine["max_x6_step"] / coarse["max_x6_step"] <= 0.45
+    assert coarse["x6_step_reversals"] == 0
+    assert "max_x6_step" not in twr.run(twr.Scenario("nfoc"), 10.0, duration=0.5).metrics
+
+
 def test_a_stopped_run_carries_its_fall_certificate():
     # Double precision only: the 48 V windup stops the run within milliseconds. From 125 deg
     # falling at 735 deg/s the robot is past saving there; from 60 deg at rest it is not.
