@@ -295,7 +295,7 @@ TEST(PrecisionOptions, ParseAndValidate) {
 // through to a balanced robot. dt = 2.5e-4 s, the coarsest step RK4 is stable at (the loop has a
 // pole near -6.8e3 rad/s), to keep the test to seconds.
 TwrRunResult Saturated60(const PrecisionOptions& precision, double dt = 2.5e-4,
-                         double duration = 10.0) {
+                         double duration = 10.0, ControlHold hold = ControlHold::kControl) {
   TwrScenario s;
   s.saturation_V = kMaxonEc60Volts;
   s.precision = precision;
@@ -306,6 +306,7 @@ TwrRunResult Saturated60(const PrecisionOptions& precision, double dt = 2.5e-4,
   o.pitch_deg = 60.0;
   o.sim.dt = dt;
   o.sim.duration = duration;
+  o.sim.hold = hold;
   return e->Run(o);
 }
 
@@ -331,6 +332,26 @@ TEST(SaturatedNfoc, TheX6StepMeasuresHowWellTheStepResolvesTheWindup) {
   EXPECT_EQ(*total.max_x6_step, *c.max_x6_step);
   EXPECT_NE(DescribeRunNumerics(c).find("the step does not resolve the windup"), std::string::npos)
       << DescribeRunNumerics(c);
+}
+
+// The same windup with w held as a rate of x6 (ControlHold::kExtendedRate): its x6 follows
+// exp(-a t) within each step, so halving the step moves the peak far less. Measured: the peak's
+// log10 76.86 and 77.18 rate-held at 1.25e-4 and 2.5e-4 s (0.32 apart) against 69.41 and 63.97
+// held (5.44 apart); both holds go to about 76.4 as dt -> 0 (BENCHMARKS.md section 4). Bounds:
+// under 1 decade apart rate-held, over 3 held, and the rate-held peak within 2 decades of the
+// held run's limit.
+TEST(SaturatedNfoc, ARateHeldWindupConvergesAtACoarserStep) {
+  const auto peak = [](const TwrRunResult& r) { return r.metrics.peak_abs_x6->Log10Abs(); };
+  const TwrRunResult rc = Saturated60(PrecisionOptions{}, 2.5e-4, 0.5, ControlHold::kExtendedRate);
+  const TwrRunResult rf = Saturated60(PrecisionOptions{}, 1.25e-4, 0.5, ControlHold::kExtendedRate);
+  const TwrRunResult hc = Saturated60(PrecisionOptions{}, 2.5e-4, 0.5);
+  const TwrRunResult hf = Saturated60(PrecisionOptions{}, 1.25e-4, 0.5);
+  ASSERT_TRUE(rc.metrics.peak_abs_x6 && rf.metrics.peak_abs_x6);
+  EXPECT_GT(rc.sim.rate_held_steps, 100);
+  EXPECT_LT(std::abs(peak(rc) - peak(rf)), 1.0);
+  EXPECT_GT(std::abs(peak(hc) - peak(hf)), 3.0);
+  EXPECT_NEAR(peak(rf), 76.4, 2.0);
+  EXPECT_FALSE(rc.numerics().max_x6_step) << "the held step's measure does not apply";
 }
 
 TEST(SaturatedNfoc, FollowsTheWindupAndComesOutStableAtTwoPrecisions) {

@@ -174,6 +174,59 @@ TEST(RangeExtension, TheExtendedStepIsTheRelativeChangePerStepAcrossRescalings) 
   EXPECT_EQ(none.max_relative_extended_step, 0.0);
 }
 
+// x' = u with u declared the extended state's input, so ControlHold::kExtendedRate applies.
+class RateIntegrator1 final : public SdcPlant {
+ public:
+  Eigen::Index state_dim() const override { return 1; }
+  Eigen::Index input_dim() const override { return 1; }
+  void Factorise(const ConstVecRef&, MatRef A, MatRef B) const override {
+    A(0, 0) = 0.0;
+    B(0, 0) = 1.0;
+  }
+  void Dynamics(const ConstVecRef&, const ConstVecRef& u, VecRef xdot) const override {
+    xdot(0) = u(0);
+  }
+  Eigen::Index extended_state() const override { return 0; }
+  Eigen::Index extended_state_input() const override { return 0; }
+};
+
+TEST(RangeExtension, ARateHeldInputFollowsTheExponentialTheHeldOneStepsPast) {
+  const RateIntegrator1 plant;
+  SimulationOptions o;
+  o.dt = 0.25;
+  o.duration = 0.25 * 20;
+  o.record = Record::kTrajectory;
+  // u_k = (f - 1) / dt x_k. Held, x_k+1 = f x_k; held as a rate, x' = (f - 1) / dt x over the
+  // step, whose RK4 factor is the quartic Taylor polynomial of exp(f - 1): 65/24 for f = 2
+  // (exp(1) = 2.718), and 1.375 for f = -2, where the held input reverses x every step.
+  const auto factor = [](double z) {
+    return 1 + z + z * z / 2 + z * z * z / 6 + z * z * z * z / 24;
+  };
+  for (const double f : {2.0, -2.0}) {
+    Multiply c(o.dt, f);
+    o.hold = ControlHold::kControl;
+    const SimulationResult held = Simulate(plant, c, Eigen::VectorXd::Ones(1), o);
+    o.hold = ControlHold::kExtendedRate;
+    const SimulationResult rate = Simulate(plant, c, Eigen::VectorXd::Ones(1), o);
+    ASSERT_EQ(rate.status, RunStatus::kCompleted) << rate.reason;
+    EXPECT_EQ(held.rate_held_steps, 0);
+    EXPECT_EQ(rate.rate_held_steps, 20);
+    // Relative 1e-13: 20 products of a factor each rounded within a few ulps.
+    EXPECT_NEAR(held.trajectory.x(0, 20) / std::pow(f, 20), 1.0, 1e-13) << f;
+    EXPECT_NEAR(rate.trajectory.x(0, 20) / std::pow(factor(f - 1.0), 20), 1.0, 1e-13) << f;
+    EXPECT_EQ(rate.extended_step_reversals, 0) << f;
+    EXPECT_EQ(held.extended_step_reversals, f < 0 ? 20 : 0) << f;
+  }
+  // Only RK4 without a period can hold a rate.
+  o.integrator = Integrator::kAdaptive;
+  std::string why;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_EQ(why.rfind("hold", 0), 0u) << why;
+  EXPECT_EQ(ParseControlHold("rate"), ControlHold::kExtendedRate);
+  EXPECT_EQ(std::string(ToString(ControlHold::kControl)), "control");
+  EXPECT_THROW(ParseControlHold("gain"), InputError);
+}
+
 TEST(RangeExtension, AControllerThatDoesNotFollowMeetsTheStateLimit) {
   const Integrator1 plant;
   SimulationOptions o;

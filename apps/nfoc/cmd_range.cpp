@@ -24,6 +24,7 @@ Command AddRange(CLI::App& app) {
     std::optional<double> hint;
     unsigned threads = 0;
     bool json = false, progress = false;
+    std::string hold = "control";
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand(
@@ -44,6 +45,7 @@ Command AddRange(CLI::App& app) {
                   "a previous answer [deg] (say at twice the step): the first step brackets around "
                   "it, widening until its ends are stable and unstable, instead of scanning --lo "
                   "to --hi");
+  AddHoldOption(*sub, o->hold);
   sub->add_option("--threads", o->threads, "worker threads (0: every core)")->capture_default_str();
   sub->add_flag("--json", o->json, "print the result as JSON");
   sub->add_flag("--progress", o->progress,
@@ -98,6 +100,7 @@ Command AddRange(CLI::App& app) {
     }
     run.sim.dt = ladder.first_dt;
     o->sampling.Apply(o->scenario, scenario, run.sim);
+    ApplyHold(o->hold, run.sim);
     // Every rung's dt must divide the period too (checked again per rung).
     const RangeLadderResult r = flagged([&] {
       return AsFlag("control_period", "--period",
@@ -108,7 +111,10 @@ Command AddRange(CLI::App& app) {
       const nlohmann::json j = RangeLadderJson(r, scenario, run, search);
       std::cout << j.dump(2) << "\n";
     } else {
-      std::cout << fmt::format("{}; criterion: {}\n", scenario.Describe(),
+      std::cout << fmt::format("{}{}; criterion: {}\n", scenario.Describe(),
+                               run.sim.hold == ControlHold::kExtendedRate
+                                   ? "; x6's input held as a rate (--hold rate)"
+                                   : "",
                                run.criterion.Describe());
       for (const auto& s : r.steps)
         std::cout << fmt::format(

@@ -23,7 +23,7 @@ Command AddSimulate(CLI::App& app) {
   struct Opts {
     ScenarioOptions scenario;
     double pitch_deg = 0.0, reference_deg = 0.0, dt = 1e-3, duration = 10.0;
-    std::string integrator = "rk4";
+    std::string integrator = "rk4", hold = "control";
     SamplingOptions sampling;
     std::string csv;
     bool json = false;
@@ -47,6 +47,7 @@ Command AddSimulate(CLI::App& app) {
                   "rk4 (control held over each step, the paper's procedure) or adaptive "
                   "(Dormand-Prince, control law evaluated continuously)")
       ->capture_default_str();
+  AddHoldOption(*sub, o->hold);
   o->sampling.Add(*sub);
   sub->add_option("--csv", o->csv, "write one row per step to this file")->check(NonEmpty());
   sub->add_flag("--json", o->json, "print the run summary as JSON");
@@ -68,6 +69,7 @@ Command AddSimulate(CLI::App& app) {
       throw InputError("--integrator",
                        fmt::format("unknown '{}', expected rk4 or adaptive", o->integrator));
     o->sampling.Apply(o->scenario, scenario, run.sim, o->reference_deg);
+    ApplyHold(o->hold, run.sim);
     run.criterion.RequireInitialPitch(o->pitch_deg, "--pitch");
     RequireFiniteFlag("--reference", o->reference_deg);
 
@@ -102,6 +104,7 @@ Command AddSimulate(CLI::App& app) {
       j["dt"] = o->dt;
       j["duration"] = o->duration;
       j["integrator"] = o->integrator;
+      j["hold"] = ToString(run.sim.hold);
       j["period"] =
           o->sampling.period ? nlohmann::json(*o->sampling.period) : nlohmann::json(nullptr);
       j["compute_delay"] = o->sampling.compute_delay;

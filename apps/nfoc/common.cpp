@@ -17,6 +17,21 @@ void RequirePositiveFlag(const std::string& flag, double value) {
   if (!(value > 0.0)) throw InputError(flag, fmt::format("must be > 0, got {}", value));
 }
 
+void AddHoldOption(CLI::App& app, std::string& hold) {
+  app.add_option("--hold", hold,
+                 "what each RK4 step holds: control (the paper's procedure) or rate (past the "
+                 "voltage limit, x6's input w as a rate of x6: the same dt -> 0 limit at a "
+                 "coarser step, BENCHMARKS.md section 4)")
+      ->capture_default_str();
+}
+
+void ApplyHold(const std::string& hold, SimulationOptions& sim) {
+  sim.hold = ParseControlHold(hold, "--hold");
+  if (sim.hold == ControlHold::kExtendedRate &&
+      (sim.integrator != Integrator::kRk4 || sim.control_period != 0.0))
+    throw InputError("--hold", "rate needs --integrator rk4 and no --period");
+}
+
 const CLI::Validator& RealNumber() {
   static const CLI::Validator v(
       [](std::string& s) -> std::string {

@@ -43,6 +43,12 @@ const CLI::Validator& RealNumber();
 void RequireFiniteFlag(const std::string& flag, double value);
 void RequirePositiveFlag(const std::string& flag, double value);
 
+/// --hold control|rate (SimulationOptions::hold), for the commands that run RK4 steps.
+void AddHoldOption(CLI::App& app, std::string& hold);
+/// Parses @p hold into @p sim after its integrator and period are set. @throws
+/// InputError("--hold") for an unknown name or rate with the adaptive integrator or a period.
+void ApplyHold(const std::string& hold, SimulationOptions& sim);
+
 /// For file options: an empty argument is an error, not "option not given".
 const CLI::Validator& NonEmpty();
 

@@ -26,6 +26,20 @@ Integrator ParseIntegrator(std::string_view name, std::string_view field) {
   return internal::ParseName(name, field, {Integrator::kRk4, Integrator::kAdaptive});
 }
 
+const char* ToString(ControlHold hold) {
+  switch (hold) {
+    case ControlHold::kControl:
+      return "control";
+    case ControlHold::kExtendedRate:
+      return "rate";
+  }
+  return "unknown";
+}
+
+ControlHold ParseControlHold(std::string_view name, std::string_view field) {
+  return internal::ParseName(name, field, {ControlHold::kControl, ControlHold::kExtendedRate});
+}
+
 const char* ToString(Record record) {
   switch (record) {
     case Record::kTrajectory:
@@ -89,6 +103,9 @@ bool SimulationOptions::IsValid(std::string* why) const {
     if (!(control_period >= 0.0) || std::isinf(control_period))
       return FieldError{"control_period",
                         fmt::format("must be finite and >= 0 (0: none), got {}", control_period)};
+    if (hold == ControlHold::kExtendedRate &&
+        (integrator != Integrator::kRk4 || control_period != 0.0))
+      return FieldError{"hold", "rate needs the rk4 integrator without a control period"};
     if (control_period == 0.0) {
       if (compute_delay) return FieldError{"compute_delay", "needs a control_period > 0"};
       return {};
@@ -544,6 +561,10 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
     Eigen::VectorXd k1(n), k2(n), k3(n), k4(n), xs(n), u_before(m);
     const Eigen::Index ext = plant.extended_state();
     const bool rescale = ext >= 0 && controller.follows_scaled_state();
+    const Eigen::Index rate_input =
+        options.hold == ControlHold::kExtendedRate && ext >= 0 ? plant.extended_state_input() : -1;
+    const double ext_scale = plant.extended_state_scale();
+    Eigen::VectorXd u_stage(m);
     int e = 0;  // the scaled coordinates' exponent (0: unscaled)
     auto compute = [&] {
       return e == 0 ? controller.Compute(x, u) : controller.ComputeScaled(x, e, u);
@@ -564,10 +585,26 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
         return r;
       }
       rec.Sample(k, x, u, e);
-      if (e == 0)
+      const double from = rate_input >= 0 ? x(ext) : 0.0;
+      if (from != 0.0 && (e > 0 || std::abs(from) > ext_scale)) {
+        // ControlHold::kExtendedRate: u_j(t) = u_j(t_k) x_i(t) / x_i(t_k) at each stage (the
+        // ratio is the same in scaled coordinates, where the exponent is fixed over the step).
+        ++r.rate_held_steps;
+        Rk4StepWith(
+            [&](const Eigen::VectorXd& y, Eigen::VectorXd& dy) {
+              u_stage = u;
+              u_stage(rate_input) = u(rate_input) * (y(ext) / from);
+              if (e == 0)
+                plant.Dynamics(y, u_stage, dy);
+              else
+                plant.DynamicsScaled(y, e, u_stage, dy);
+            },
+            h, x, k1, k2, k3, k4, xs);
+      } else if (e == 0) {
         Rk4Step(plant, u, h, x, k1, k2, k3, k4, xs);
-      else
+      } else {
         Rk4StepScaled(plant, e, u, h, x, k1, k2, k3, k4, xs);
+      }
       if (rescale && !Rescale(x, ext, e)) {
         r.status = RunStatus::kDiverged;
         r.reason = fmt::format("|{}| passed 2^{}, the end of the range extension",

@@ -104,7 +104,9 @@ RunNumerics TwrRunResult::numerics() const {
   RunNumerics n;
   n.precision = precision;
   n.peak_abs_x6 = metrics.peak_abs_x6;
-  if (sim.peak_abs_extended && metrics.peak_abs_x6) {
+  // A rate-held run moves x6 by its rate, not by the held step's a dt: the measure is the
+  // paper's hold's alone.
+  if (sim.peak_abs_extended && metrics.peak_abs_x6 && sim.rate_held_steps == 0) {
     n.max_x6_step = sim.max_relative_extended_step;
     n.x6_step_reversals = sim.extended_step_reversals;
   }

@@ -160,6 +160,7 @@ nlohmann::json RangeLadderJson(const RangeLadderResult& r, const TwrScenario& sc
   j["criterion"] = run.criterion.Describe();
   j["resolution_deg"] = search.resolution_deg;
   j["duration_s"] = run.sim.duration;
+  j["hold"] = ToString(run.sim.hold);
   j["converged_in_dt"] = r.converged;
   nlohmann::json steps = nlohmann::json::array();
   for (const auto& s : r.steps) {

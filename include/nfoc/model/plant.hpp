@@ -60,6 +60,9 @@ class SdcPlant {
   /// SimulationResult's step measures (the saturation plant: lambda, past which x6 is windup;
   /// below it x6 is an ordinary state that passes through zero). 0: every nonzero sample counts.
   virtual double extended_state_scale() const { return 0.0; }
+  /// The input j with x_i' = u_j, i the extended state (the saturation plant's w), or -1: what
+  /// SimulationOptions::hold = ControlHold::kExtendedRate holds as a rate of x_i.
+  virtual Eigen::Index extended_state_input() const { return -1; }
   virtual void FactoriseScaled(const ConstVecRef& s, int /*exponent*/, MatRef A, MatRef B) const {
     Factorise(s, A, B);
   }

@@ -42,6 +42,7 @@ class SaturationAugmentedPlant final : public SdcPlant {
   /// sign(x6) lambda; x6's column of A_s is B(x) d phi(x6) / s, and B_s = (0, .., 0, 1).
   Eigen::Index extended_state() const override { return n_; }
   double extended_state_scale() const override { return sat_.lambda; }
+  Eigen::Index extended_state_input() const override { return 0; }
   void FactoriseScaled(const ConstVecRef& s, int exponent, MatRef A, MatRef B) const override;
   void DynamicsScaled(const ConstVecRef& s, int exponent, const ConstVecRef& w,
                       VecRef sdot) const override;

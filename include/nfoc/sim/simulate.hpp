@@ -28,6 +28,21 @@ const char* ToString(Integrator integrator);
 /// Inverts ToString. @throws InputError(field) for any other name, listing the accepted ones.
 Integrator ParseIntegrator(std::string_view name, std::string_view field = "integrator");
 
+/// What kRk4 holds over a step (no control period).
+enum class ControlHold {
+  kControl,  ///< u(t_k), the paper's procedure (Section 3.2 steps 1-4)
+  /// Past SdcPlant::extended_state_scale(), the input u_j that drives the extended state
+  /// (x_i' = u_j, SdcPlant::extended_state_input()) is held as a rate of it: u_j(t) = u_j(t_k)
+  /// x_i(t) / x_i(t_k) at every RK4 stage, the other inputs as kControl. The saturated robot's
+  /// law gives w = -a x6 + ... there (K's x6 row grows like x6), so this follows x6 ~
+  /// exp(-a t) where the held w moves it by a dt a step: the same dt -> 0 limit, reached at a
+  /// step some 16 times coarser (BENCHMARKS.md section 4). Not a digital controller's hold.
+  kExtendedRate,
+};
+const char* ToString(ControlHold hold);
+/// Inverts ToString ("control", "rate"). @throws InputError(field) for any other name.
+ControlHold ParseControlHold(std::string_view name, std::string_view field = "hold");
+
 enum class RunStatus {
   kCompleted,      ///< reached the end time
   kDiverged,       ///< a divergence bound was crossed (see SimulationResult::reason)
@@ -64,6 +79,9 @@ struct SimulationOptions {
   double dt = 1e-3;
   double duration = 10.0;  ///< [s]
   Integrator integrator = Integrator::kRk4;
+  /// kRk4 without a control period only (kExtendedRate otherwise fails Validate(); on a plant
+  /// without an extended-state input it is kControl).
+  ControlHold hold = ControlHold::kControl;
   double relative_tolerance = 1e-8;   ///< adaptive only
   double absolute_tolerance = 1e-10;  ///< adaptive only
   std::vector<DivergenceBound> divergence_bounds;
@@ -178,6 +196,8 @@ struct SimulationResult {
   /// alone: x6 = s exp(-a t) never changes sign.
   double max_relative_extended_step = 0.0;
   long extended_step_reversals = 0;
+  /// Steps taken with the extended state's input held as a rate (ControlHold::kExtendedRate).
+  long rate_held_steps = 0;
 };
 
 /// Range extension: when the plant has an extended state i, its controller
