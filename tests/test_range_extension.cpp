@@ -38,9 +38,11 @@ TEST(ScaledValue, FormatsAndComparesPastDoublesRange) {
   EXPECT_EQ(ScaledValue({0.75, 4}).ToDouble(), 12.0);
 }
 
-// x' = u, a scalar plant whose only state is the extended one.
+// x' = u, a scalar plant whose only state is the extended one; with @p rate_input, u is
+// declared its input (ControlHold::kExtendedRate applies).
 class Integrator1 final : public SdcPlant {
  public:
+  explicit Integrator1(bool rate_input = false) : rate_input_(rate_input) {}
   Eigen::Index state_dim() const override { return 1; }
   Eigen::Index input_dim() const override { return 1; }
   void Factorise(const ConstVecRef&, MatRef A, MatRef B) const override {
@@ -51,6 +53,10 @@ class Integrator1 final : public SdcPlant {
     xdot(0) = u(0);
   }
   Eigen::Index extended_state() const override { return 0; }
+  Eigen::Index extended_state_input() const override { return rate_input_ ? 0 : -1; }
+
+ private:
+  bool rate_input_;
 };
 
 // u = c x with c = 1 / dt for the first `up` steps (x doubles each RK4 step: x_k = 2^k exactly),
@@ -174,24 +180,8 @@ TEST(RangeExtension, TheExtendedStepIsTheRelativeChangePerStepAcrossRescalings) 
   EXPECT_EQ(none.max_relative_extended_step, 0.0);
 }
 
-// x' = u with u declared the extended state's input, so ControlHold::kExtendedRate applies.
-class RateIntegrator1 final : public SdcPlant {
- public:
-  Eigen::Index state_dim() const override { return 1; }
-  Eigen::Index input_dim() const override { return 1; }
-  void Factorise(const ConstVecRef&, MatRef A, MatRef B) const override {
-    A(0, 0) = 0.0;
-    B(0, 0) = 1.0;
-  }
-  void Dynamics(const ConstVecRef&, const ConstVecRef& u, VecRef xdot) const override {
-    xdot(0) = u(0);
-  }
-  Eigen::Index extended_state() const override { return 0; }
-  Eigen::Index extended_state_input() const override { return 0; }
-};
-
 TEST(RangeExtension, ARateHeldInputFollowsTheExponentialTheHeldOneStepsPast) {
-  const RateIntegrator1 plant;
+  const Integrator1 plant(true);
   SimulationOptions o;
   o.dt = 0.25;
   o.duration = 0.25 * 20;
