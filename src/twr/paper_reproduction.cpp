@@ -951,7 +951,7 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
       "decade of x6. This search caps that at {} bits and runs at dt = 2.5e-4 s only, so a "
       "failure may be that cap rather than the robot, unless the robot is past saving where the "
       "cap stops it: then a fall certificate proves that no voltage history within the limit "
-      "keeps it within 135 deg, and the failure is the fall (with the default 16384-bit cap the "
+      "keeps it within 135 deg, and the failure is the fall (with a 16384-bit cap the "
       "nominal range at this step is 70.1 deg, its first failure at 70.2 deg such a fall; at "
       "1.25e-4 s it is 71.6 deg, its first failure the cap again, and at 6.25e-5 s 71.3, 71.5 "
       "and 71.6 deg fail, the cap with the robot falling; the uncertain robot's 63.3 deg at 2.5e-4 "
