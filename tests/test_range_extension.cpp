@@ -59,16 +59,20 @@ class Integrator1 final : public SdcPlant {
   bool rate_input_;
 };
 
-// u = c x with c = 1 / dt for the first `up` steps (x doubles each RK4 step: x_k = 2^k exactly),
-// then c = -1 / (2 dt) (x halves). In scaled coordinates u_s = c s, which is 2^-E u exactly.
-class DoubleThenHalve final : public Controller {
+// u = (f - 1) / dt x, f = first for the first `up` steps and then after: each held step
+// multiplies x by f (RK4 of x' = u with u held is x + dt u). With first = 2, then = 1/2 and dt a
+// power of two, x_k = 2^k exactly and then halves; in scaled coordinates u_s = c s, which is
+// 2^-E u exactly.
+class Multiply final : public Controller {
  public:
-  DoubleThenHalve(double dt, long up, bool follows) : dt_(dt), up_(up), follows_(follows) {}
+  Multiply(double dt, double first, long up, double then, bool follows = true)
+      : first_((first - 1.0) / dt), then_((then - 1.0) / dt), up_(up), follows_(follows) {}
+  Multiply(double dt, double f) : Multiply(dt, f, 0, f) {}
   Eigen::Index state_dim() const override { return 1; }
   Eigen::Index input_dim() const override { return 1; }
-  std::string name() const override { return "double-then-halve"; }
+  std::string name() const override { return "multiply"; }
   bool Compute(const ConstVecRef& x, VecRef u) override {
-    u(0) = (k_++ < up_ ? 1.0 / dt_ : -0.5 / dt_) * x(0);
+    u(0) = (k_++ < up_ ? first_ : then_) * x(0);
     return true;
   }
   bool follows_scaled_state() const override { return follows_; }
@@ -78,7 +82,7 @@ class DoubleThenHalve final : public Controller {
   const CareSummary& last_summary() const override { return summary_; }
 
  private:
-  double dt_;
+  double first_, then_;
   long up_, k_ = 0;
   bool follows_;
   Eigen::MatrixXd K_ = Eigen::MatrixXd::Zero(1, 1);
@@ -91,7 +95,7 @@ TEST(RangeExtension, TheScaledRunIsTheExactUnscaledOneUpAndDown) {
   o.dt = 0.25;  // a power of two, so c dt = 1 and -1/2 exactly
   o.duration = 0.25 * 5200;
   o.state_limit = std::numeric_limits<double>::max();
-  DoubleThenHalve c(o.dt, 3000, true);
+  Multiply c(o.dt, 2.0, 3000, 0.5);
   const SimulationResult r = Simulate(plant, c, Eigen::VectorXd::Ones(1), o);
   ASSERT_EQ(r.status, RunStatus::kCompleted) << r.reason;
   const Trajectory& tr = r.trajectory;
@@ -127,29 +131,6 @@ TEST(RangeExtension, TheScaledRunIsTheExactUnscaledOneUpAndDown) {
   EXPECT_EQ(s.summary.last_exponent, 0);
 }
 
-// u = (f - 1) / dt x: each held step multiplies x by f (RK4 of x' = u with u held is x + dt u).
-class Multiply final : public Controller {
- public:
-  Multiply(double dt, double f) : c_((f - 1.0) / dt) {}
-  Eigen::Index state_dim() const override { return 1; }
-  Eigen::Index input_dim() const override { return 1; }
-  std::string name() const override { return "multiply"; }
-  bool Compute(const ConstVecRef& x, VecRef u) override {
-    u(0) = c_ * x(0);
-    return true;
-  }
-  bool follows_scaled_state() const override { return true; }
-  bool ComputeScaled(const ConstVecRef& s, int, VecRef u) override { return Compute(s, u); }
-  void Reset() override {}
-  const Eigen::MatrixXd& gain() const override { return K_; }
-  const CareSummary& last_summary() const override { return summary_; }
-
- private:
-  double c_;
-  Eigen::MatrixXd K_ = Eigen::MatrixXd::Zero(1, 1);
-  CareSummary summary_;
-};
-
 TEST(RangeExtension, TheExtendedStepIsTheRelativeChangePerStepAcrossRescalings) {
   const Integrator1 plant;
   SimulationOptions o;
@@ -160,7 +141,7 @@ TEST(RangeExtension, TheExtendedStepIsTheRelativeChangePerStepAcrossRescalings) 
   // moves by 512) and then halving (0.5): the largest is 1, exactly, and x never changes sign.
   for (const Record record : {Record::kTrajectory, Record::kSummary}) {
     o.record = record;
-    DoubleThenHalve c(o.dt, 3000, true);
+    Multiply c(o.dt, 2.0, 3000, 0.5);
     const SimulationResult r = Simulate(plant, c, Eigen::VectorXd::Ones(1), o);
     ASSERT_EQ(r.status, RunStatus::kCompleted) << r.reason;
     ASSERT_GT(r.max_exponent, 0);
@@ -223,7 +204,7 @@ TEST(RangeExtension, AControllerThatDoesNotFollowMeetsTheStateLimit) {
   o.dt = 0.25;
   o.duration = 0.25 * 2000;
   o.state_limit = 1e300;
-  DoubleThenHalve c(o.dt, 3000, false);
+  Multiply c(o.dt, 2.0, 3000, 0.5, false);
   const SimulationResult r = Simulate(plant, c, Eigen::VectorXd::Ones(1), o);
   EXPECT_EQ(r.status, RunStatus::kDiverged);
   EXPECT_EQ(r.max_exponent, 0);
