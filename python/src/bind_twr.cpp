@@ -48,7 +48,8 @@ py::object FromJson(const nlohmann::json& j) {
   return py::module_::import("json").attr("loads")(j.dump());
 }
 
-TwrRunOptions RunOptions(double dt, double duration, const std::string& integrator) {
+TwrRunOptions RunOptions(double dt, double duration, const std::string& integrator,
+                         const std::string& hold = "control") {
   TwrRunOptions run;
   run.sim.dt = dt;
   run.sim.duration = duration;
@@ -56,6 +57,7 @@ TwrRunOptions RunOptions(double dt, double duration, const std::string& integrat
     run.sim.integrator = Integrator::kAdaptive;
   else if (integrator != "rk4")
     ThrowInput("integrator", fmt::format("'{}' is not one of 'rk4', 'adaptive'", integrator));
+  run.sim.hold = ParseControlHold(hold);
   run.sim.Validate();
   return run;
 }
@@ -245,8 +247,9 @@ saturation in volts, or 'ev3' (8.3 V), 'maxon' (48 V). NFOC only: sdc 'paper', '
   m.def(
       "run",
       [](const TwrScenario& scenario, double pitch_deg, double pitch_rate_deg_s,
-         double reference_deg, double dt, double duration, const std::string& integrator) {
-        TwrRunOptions run = RunOptions(dt, duration, integrator);
+         double reference_deg, double dt, double duration, const std::string& integrator,
+         const std::string& hold) {
+        TwrRunOptions run = RunOptions(dt, duration, integrator, hold);
         run.pitch_deg = pitch_deg;
         run.pitch_rate_deg_s = pitch_rate_deg_s;
         run.reference_deg = reference_deg;
@@ -279,7 +282,7 @@ saturation in volts, or 'ev3' (8.3 V), 'maxon' (48 V). NFOC only: sdc 'paper', '
       },
       py::arg("scenario"), py::arg("pitch_deg"), py::arg("pitch_rate_deg_s") = 0.0,
       py::arg("reference_deg") = 0.0, py::kw_only(), py::arg("dt") = 1e-3,
-      py::arg("duration") = 10.0, py::arg("integrator") = "rk4",
+      py::arg("duration") = 10.0, py::arg("integrator") = "rk4", py::arg("hold") = "control",
       R"doc(One closed-loop run of the robot from an initial pitch (degrees), judged by the
 stability criterion (10 s, |psi| <= 135 deg throughout, |psi(T)| < 1 deg, |psi_dot(T)| < 5
 deg/s). x is in error coordinates (x1 = theta - r), SI. Returns nfoc.SimulationResult with
@@ -287,14 +290,16 @@ stable, verdict and metrics; a run the controller stopped under a voltage limit 
 metrics["fall_certificate"] (falls, by_s, steps, why: nfoc::CertifyFall from where it stopped),
 and an augmented plant metrics["max_x6_step"] and ["x6_step_reversals"] (the largest relative
 change of x6 over one step past the voltage limit, and the steps that reversed it: above 0.1
-the step does not resolve the windup).)doc");
+the step does not resolve the windup). hold: "control" (the paper's) or "rate" (x6's input held
+as a rate of x6 past the limit, rk4 only), as `--hold`.)doc");
 
   m.def(
       "range",
       [](const TwrScenario& scenario, double lo, double hi, double resolution, double scan_step,
          std::optional<double> dt, double min_dt, double duration, unsigned threads,
-         std::optional<double> hint) {
-        TwrRunOptions run = RunOptions(dt.value_or(StepLadderOptions{}.first_dt), duration, "rk4");
+         std::optional<double> hint, const std::string& hold) {
+        TwrRunOptions run =
+            RunOptions(dt.value_or(StepLadderOptions{}.first_dt), duration, "rk4", hold);
         RangeSearchOptions search;
         search.lo_deg = lo;
         search.hi_deg = hi;
@@ -321,13 +326,13 @@ the step does not resolve the windup).)doc");
       py::arg("scenario"), py::kw_only(), py::arg("lo") = 0.0, py::arg("hi") = 90.0,
       py::arg("resolution") = 0.01, py::arg("scan_step") = 2.5, py::arg("dt") = 1e-3,
       py::arg("min_dt") = StepLadderOptions{}.min_dt, py::arg("duration") = 10.0,
-      py::arg("threads") = 0, py::arg("hint") = py::none(),
+      py::arg("threads") = 0, py::arg("hint") = py::none(), py::arg("hold") = "control",
       R"doc(The largest initial pitch (deg) stabilised, as `nfoc range --dt DT --json` (the same
 dict: last_stable_deg, first_unstable_deg, failure_verdict, runs, the precision counts and
 peak_abs_x6 of the runs where they apply, steps, ...). dt=None: as `nfoc range --json`, the
 search repeated at halved steps from 1 ms until the answer moves by at most the resolution
 (not below min_dt). threads=0: every core. hint: a previous answer (deg, within [lo, hi]) that
-the first step brackets instead of scanning lo..hi, as `--hint`.)doc");
+the first step brackets instead of scanning lo..hi, as `--hint`. hold: as run's.)doc");
 
   m.def(
       "basin",

@@ -77,6 +77,14 @@ def test_a_wound_up_run_says_whether_the_step_resolved_x6():
     assert 0.2 <= fine["max_x6_step"] / coarse["max_x6_step"] <= 0.45
     assert coarse["x6_step_reversals"] == 0
     assert "max_x6_step" not in twr.run(twr.Scenario("nfoc"), 10.0, duration=0.5).metrics
+    # Held as a rate, x6 follows its exponential: the peak at 2.5e-4 s is within a decade of the
+    # dt -> 0 limit (about 1e76.4; measured 1e77.18), where the held value's is 12 decades short.
+    rate = twr.run(s, 60.0, dt=2.5e-4, duration=0.3, hold="rate").metrics
+    assert abs(rate["log10_peak_abs_x6"] - 76.4) < 1.0
+    assert coarse["log10_peak_abs_x6"] < 70.0
+    with pytest.raises(nfoc.InputError) as e:
+        twr.run(s, 60.0, dt=2.5e-4, duration=0.3, hold="gain")
+    assert e.value.field == "hold"
 
 
 def test_a_stopped_run_carries_its_fall_certificate():
