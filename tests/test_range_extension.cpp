@@ -12,6 +12,7 @@
 
 #include "nfoc/control/nfoc_controller.hpp"
 #include "nfoc/error.hpp"
+#include "nfoc/model/linear_plant.hpp"
 #include "nfoc/model/saturation.hpp"
 #include "nfoc/model/scaled_value.hpp"
 #include "nfoc/riccati/care_multiprecision.hpp"
@@ -156,9 +157,12 @@ TEST(RangeExtension, TheExtendedStepIsTheRelativeChangePerStepAcrossRescalings) 
   ASSERT_EQ(r.status, RunStatus::kCompleted) << r.reason;
   EXPECT_NEAR(r.max_relative_extended_step, 3.0, 1e-12);
   EXPECT_EQ(r.extended_step_reversals, 100);
-  // A plant without an extended state measures nothing.
-  SimulationResult none;
+  // A plant without an extended state measures nothing, however much its state moves.
+  const LinearPlant plain(Eigen::MatrixXd::Zero(1, 1), Eigen::MatrixXd::Ones(1, 1));
+  const SimulationResult none = Simulate(plain, flip, Eigen::VectorXd::Ones(1), o);
+  ASSERT_EQ(none.status, RunStatus::kCompleted) << none.reason;
   EXPECT_EQ(none.max_relative_extended_step, 0.0);
+  EXPECT_EQ(none.extended_step_reversals, 0);
 }
 
 TEST(RangeExtension, ARateHeldInputFollowsTheExponentialTheHeldOneStepsPast) {

@@ -169,6 +169,12 @@ void Rk4Step(const SdcPlant& plant, const Eigen::VectorXd& u, double h, Eigen::V
 
 namespace {
 
+// x_i = s 2^E is past the plant's extended_state_scale(): where the step measures count and
+// ControlHold::kExtendedRate holds a rate (E > 0 is always past it).
+bool PastExtendedScale(double s, int exponent, double scale) {
+  return s != 0.0 && (exponent > 0 || std::abs(s) > scale);
+}
+
 // Moves x_i and E by kScaleStep when |x_i| leaves [kScaleDownBelow, kScaleUpAbove] (E > 0 for
 // the lower end): exact, as the scale is a power of two. False when E would pass its maximum.
 bool Rescale(Eigen::VectorXd& x, Eigen::Index i, int& exponent) {
@@ -342,8 +348,7 @@ class Recorder {
   // The step from the last sample to x_i = s 2^E: the exponents differ by a multiple of
   // kScaleStep at most once a step, so s 2^(E - E_last) stays in double's range.
   void ExtendedStep(double s, int exponent) {
-    if (has_last_ && last_ext_ != 0.0 &&
-        (last_ext_exponent_ > 0 || std::abs(last_ext_) > ext_scale_)) {
+    if (has_last_ && PastExtendedScale(last_ext_, last_ext_exponent_, ext_scale_)) {
       const double now = std::ldexp(s, exponent - last_ext_exponent_);
       const double change = std::abs(now - last_ext_) / std::abs(last_ext_);
       if (change > r_.max_relative_extended_step) r_.max_relative_extended_step = change;
@@ -585,8 +590,8 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
         return r;
       }
       rec.Sample(k, x, u, e);
-      const double from = rate_input >= 0 ? x(ext) : 0.0;
-      if (from != 0.0 && (e > 0 || std::abs(from) > ext_scale)) {
+      if (rate_input >= 0 && PastExtendedScale(x(ext), e, ext_scale)) {
+        const double from = x(ext);
         // ControlHold::kExtendedRate: u_j(t) = u_j(t_k) x_i(t) / x_i(t_k) at each stage (the
         // ratio is the same in scaled coordinates, where the exponent is fixed over the step).
         ++r.rate_held_steps;

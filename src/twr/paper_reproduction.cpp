@@ -885,10 +885,14 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
     const double tolerance = same_dt == ladder.end() ? std::numeric_limits<double>::quiet_NaN()
                                                      : max_pitch_difference(same_dt->run, at_tight);
     // How far each RK4 rung is from resolving x6's own motion (RunNumerics::max_x6_step).
+    // Its change over a step is a dt, so the largest a = -w / x6 a rung saw is that over dt.
     std::vector<std::string> x6_steps;
+    double peak_rate = 0.0;
     for (std::size_t i = 0; i < steps.size(); ++i)
-      if (const auto m = ladder[i].run.numerics().max_x6_step)
+      if (const auto m = ladder[i].run.numerics().max_x6_step) {
         x6_steps.push_back(fmt::format("{:.0f} % at {:g} s", 100.0 * *m, steps[i]));
+        peak_rate = std::max(peak_rate, *m / steps[i]);
+      }
     std::vector<Series> shown = ladder;
     fig.TimeSeries("fig19dt", "Beside Figure 19: NFOC at 48 V from 60 deg at several steps", shown);
     Claim c;
@@ -913,14 +917,15 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
         "ours: the rounding's share is {} ({:.3g} deg), the certificate's bound's {:.3g} deg (each "
         "P is certified only to it, from starts that differ between runs). Holding the control "
         "over a step is a first-order error; the differences between successive steps shrink "
-        "by {} per rung{}. x6' = w with w = -a x6 + ..., a up to some 5e3 /s here: the held step "
+        "by {} per rung{}. x6' = w with w = -a x6 + ..., a up to {:.2g} /s here: the held step "
         "multiplies x6 by 1 - a dt where the loop itself multiplies it by exp(-a dt), so the "
         "step resolves the windup only once a dt is small (from 60 deg the peak |x6| is 1e64 at "
         "2.5e-4 s and 1e76 at 7.8e-6 s, BENCHMARKS.md section 4). The ranges count outcomes "
         "(stable or not), and their step ladders settle those",
         rounding_negligible ? "negligible" : "NOT negligible", rounding, tolerance,
         fmt::join(ratios, ", "),
-        first_order ? ", close to a first-order error's" : ", NOT as a first-order error would");
+        first_order ? ", close to a first-order error's" : ", NOT as a first-order error would",
+        peak_rate);
     c.reason = first_order ? "the path through the windup converges in dt only at first order"
                            : "the path through the windup does not converge in dt as expected";
     c.outcome = ClaimOutcome::kOursOnly;
