@@ -95,6 +95,9 @@ TEST(Ev3GainTable, ClampsOutsideAndRefusesBadGrids) {
   EXPECT_EQ(beyond, p.table->gain());
   x(2) = std::nan("");
   EXPECT_FALSE(p.table->Compute(x, u));
+  x(2) = 0.1;  // a NaN rate alone is refused too (before the cast to a cell index)
+  x(3) = std::nan("");
+  EXPECT_FALSE(p.table->Compute(x, u));
   GainTableOptions bad;
   bad.pitch_nodes = 1;
   EXPECT_THROW(Make(bad), nfoc::InputError);

@@ -56,6 +56,8 @@ std::unique_ptr<GainTableController> GainTableController::Build(Controller& nfoc
 }
 
 bool GainTableController::Compute(const ConstVecRef& x, VecRef u) {
+  // A NaN passes std::clamp and its cast to int is undefined: refused before either.
+  if (!std::isfinite(x(2)) || !std::isfinite(x(3))) return false;
   // Cell and fractions, the state clamped to the grid.
   auto locate = [](double v, double max, int nodes, int* cell) {
     const double s = (std::clamp(v, -max, max) + max) / (2 * max) * (nodes - 1);
@@ -65,7 +67,6 @@ bool GainTableController::Compute(const ConstVecRef& x, VecRef u) {
   int i = 0, j = 0;
   const double a = locate(x(2), o_.pitch_max_rad, o_.pitch_nodes, &i);
   const double b = locate(x(3), o_.rate_max_rad_s, o_.rate_nodes, &j);
-  if (!std::isfinite(a) || !std::isfinite(b)) return false;
   const std::size_t n = static_cast<std::size_t>(o_.rate_nodes);
   const std::size_t k = static_cast<std::size_t>(i) * n + j;
   K_now_ =
