@@ -230,3 +230,8 @@ endif()
 if(NFOC_BUILD_PYTHON)
   add_subdirectory(python)
 endif()
+# The libFuzzer targets, for the sanitized clang tree of scripts/sanitizer-build.sh.
+option(NFOC_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang only)" OFF)
+if(NFOC_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
+endif()
