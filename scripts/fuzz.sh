@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Fuzzing (issue 5 item 2): the libFuzzer targets in fuzz/, built in the sanitized clang tree
 # (AddressSanitizer, UndefinedBehaviorSanitizer) that scripts/test-sanitizers.sh's suite shares
-# (scripts/sanitizer-build.sh: built there already, only linked here if not), each run for a
+# (scripts/sanitizer-build.sh: built there already, built here only if not), each run for a
 # bounded time from its committed seed corpus. Any crash, hang (an input slower than
 # FUZZ_TIMEOUT), leak, sanitizer report or violated contract (fuzz/check.hpp) fails the run and
 # leaves the input in build-asan/fuzz-artifacts/.

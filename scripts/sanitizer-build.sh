@@ -4,11 +4,11 @@
 # under the sanitizers (scripts/test-sanitizers.sh) and the fuzz targets (scripts/fuzz.sh) share
 # one compile of the library. Arguments are the targets to build (default: all).
 #
-# -O2 without NDEBUG: Eigen's bounds and size assertions stay on, so an out-of-range access the
-# sanitizers cannot see (inside a live allocation) still aborts, and the suite runs in about half
-# the time it takes at -O1 (Eigen leans on inlining); -gline-tables-only is all a report's stack
-# trace needs. Without MPI: Open MPI's own allocations at exit would be
-# LeakSanitizer reports. Without the Python module: the ASan runtime cannot be loaded late, by
+# Without NDEBUG: Eigen's bounds and size assertions stay on, so an out-of-range access the
+# sanitizers cannot see (inside a live allocation) still aborts. -O2, not -O1: Eigen leans on
+# inlining, and the suite is the stage's larger cost (BENCHMARKS.md section 7).
+# -gline-tables-only is all a report's stack trace needs. Without MPI: Open MPI's own
+# allocations at exit would be LeakSanitizer reports. Without the Python module: the ASan runtime cannot be loaded late, by
 # python dlopening it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
