@@ -275,6 +275,24 @@ TEST_F(Cli, RangeProgressLogsEachRunToStderr) {
   }
   EXPECT_EQ(logged, probes);
   EXPECT_GT(probes, 0u);
+  // Each rung lists its runs as the log gave them: one per run, the stable ones below the answer.
+  EXPECT_EQ(j.at("lo_deg"), 10.0);
+  EXPECT_EQ(j.at("hi_deg"), 20.0);
+  EXPECT_TRUE(j.at("hint_deg").is_null());
+  EXPECT_FALSE(j.contains("precision_cap_bits"));  // LOC has no multiprecision path
+  for (const auto& step : j.at("steps")) {
+    ASSERT_EQ(step.at("probes").size(), step.at("runs").get<std::size_t>());
+    for (const auto& p : step.at("probes")) {
+      const double pitch = p.at("pitch_deg").get<double>();
+      const std::string verdict = p.at("verdict").get<std::string>();
+      EXPECT_NE(loud.err.find(" deg: " + verdict), std::string::npos) << verdict;
+      EXPECT_EQ(p.at("stable").get<bool>(), verdict.rfind("stable", 0) == 0) << verdict;
+      if (!step.at("last_stable_deg").is_null() && step.at("stable_above_failure_deg").empty() &&
+          p.at("stable").get<bool>()) {
+        EXPECT_LE(pitch, step.at("last_stable_deg").get<double>() + 1e-9);
+      }
+    }
+  }
 }
 
 TEST_F(Cli, SimulateCsvFollowsDtAndDuration) {

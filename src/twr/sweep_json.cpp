@@ -162,10 +162,27 @@ nlohmann::json RangeLadderJson(const RangeLadderResult& r, const TwrScenario& sc
   j["duration_s"] = run.sim.duration;
   j["hold"] = ToString(run.sim.hold);
   j["converged_in_dt"] = r.converged;
+  j["lo_deg"] = search.lo_deg;
+  j["hi_deg"] = search.hi_deg;
+  j["hint_deg"] = NumberOrNull(search.hint_deg);
+  if (scenario.controller == ControllerKind::kNfoc) {
+    j["precision_setting"] = scenario.precision.ToString();
+    if (scenario.precision.mode == PrecisionMode::kAuto)
+      j["precision_cap_bits"] = scenario.precision.max_bits;
+  }
   nlohmann::json steps = nlohmann::json::array();
   for (const auto& s : r.steps) {
     nlohmann::json e = RangeResultJson(s.range);
     e["dt"] = s.dt;
+    nlohmann::json probes = nlohmann::json::array();
+    for (const RangeProbe& p : s.range.probes) {
+      nlohmann::json q = RunNumericsJson(p.numerics);
+      q["pitch_deg"] = p.pitch_deg;
+      q["stable"] = p.stable;
+      q["verdict"] = p.verdict;
+      probes.push_back(q);
+    }
+    e["probes"] = probes;
     steps.push_back(e);
   }
   j["steps"] = steps;
