@@ -166,6 +166,9 @@ if(NFOC_BUILD_APPS)
   set_target_properties(nfoc_cli PROPERTIES OUTPUT_NAME nfoc)
   target_compile_options(nfoc_cli PRIVATE ${NFOC_WARNINGS})
   target_link_libraries(nfoc_cli PRIVATE nfoc_cli_shared nfoc CLI11::CLI11)
+  # `nfoc reproduce` shows the range ladders recorded in the repository (results/ranges/README.md).
+  target_compile_definitions(nfoc_cli PRIVATE
+                             NFOC_RECORDED_RANGES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/results/ranges")
   if(NFOC_LEAN_START)  # the rest of the lean start: libstdc++ and libgcc_s not loaded either
     target_link_options(nfoc_cli PRIVATE -static-libstdc++ -static-libgcc)
   endif()

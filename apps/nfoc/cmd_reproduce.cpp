@@ -180,6 +180,7 @@ Command AddReproduce(CLI::App& app) {
     std::string out = "out";
     bool quick = false;
     unsigned threads = 0;
+    std::string recorded = NFOC_RECORDED_RANGES_DIR;
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand(
@@ -187,11 +188,22 @@ Command AddReproduce(CLI::App& app) {
   sub->add_option("--out", o->out, "output directory")->capture_default_str();
   sub->add_flag("--quick", o->quick, "coarser resolution and shorter step ladders");
   sub->add_option("--threads", o->threads, "worker threads (0: every core)")->capture_default_str();
+  sub->add_option("--recorded", o->recorded,
+                  "directory of recorded range ladders (one `nfoc range --json` rung per file, "
+                  "format in nfoc/twr/recorded_ranges.hpp) shown beside the claims; empty: none. "
+                  "The default is the source tree's results/ranges, skipped when it is absent")
+      ->capture_default_str();
   return [o]() {
     ReproduceOptions ro;
     ro.out_dir = o->out;
     ro.quick = o->quick;
     ro.threads = o->threads;
+    // Only a directory asked for by name must exist: an installed nfoc has no source tree.
+    std::error_code ec;
+    const bool is_default = o->recorded == NFOC_RECORDED_RANGES_DIR;
+    if (!is_default || fs::is_directory(o->recorded, ec)) ro.recorded_dir = o->recorded;
+    if (is_default && ro.recorded_dir.empty())
+      std::cerr << "note: no recorded range ladders at " << o->recorded << "\n";
     // The controllability maps of Sections 4.1 and 4.3, the same grids with or without --quick.
     const std::vector<MapFigure> maps = {
         {"fig02", "Figure 2", std::nullopt, PlainGrid(), std::nullopt},
@@ -212,7 +224,8 @@ Command AddReproduce(CLI::App& app) {
         return Draw(f, dir, threads, *state);
       });
     ro.extra_claims.push_back([state] { return std::vector<Claim>{EdgesClaim(*state)}; });
-    const ReproduceReport rep = ReproducePaper(ro);
+    const ReproduceReport rep =
+        AsFlag("recorded_dir", "--recorded", [&] { return ReproducePaper(ro); });
     for (const auto& c : rep.claims)
       std::cout << fmt::format("{:<26} paper {:<14} ours {:<14} {}\n", c.id, c.paper, c.ours,
                                c.verdict.substr(0, c.verdict.find(". ")));

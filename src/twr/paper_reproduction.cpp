@@ -17,6 +17,7 @@
 #include "nfoc/twr/bound_comparison.hpp"
 #include "nfoc/twr/monte_carlo.hpp"
 #include "nfoc/twr/range.hpp"
+#include "nfoc/twr/recorded_ranges.hpp"
 #include "nfoc/twr/report.hpp"
 #include "nfoc/twr/scenario.hpp"
 #include "nfoc/twr/sdc_search.hpp"
@@ -208,6 +209,36 @@ std::vector<std::string> RangeFigures(const std::string& id) {
   if (id == "range-loc-48-uncertain") return {"fig21"};
   if (id == "range-nfoc-48-uncertain") return {"fig22"};
   return {};
+}
+
+// Each recorded ladder's answer after its claim's verdict, where it ran the claim's scenario; a
+// ladder that names no range claim, or another scenario, is a warning and stays in its table.
+void AttachRecordedLadders(const std::vector<RangeClaim>& ranges, std::vector<Claim>& claims,
+                           const std::vector<RecordedLadder>& ladders,
+                           std::vector<std::string>& warnings) {
+  for (const RecordedLadder& l : ladders) {
+    const auto rc = std::find_if(ranges.begin(), ranges.end(),
+                                 [&](const RangeClaim& r) { return r.id == l.claim; });
+    const auto c =
+        std::find_if(claims.begin(), claims.end(), [&](const Claim& x) { return x.id == l.claim; });
+    if (rc == ranges.end() || c == claims.end()) {
+      warnings.push_back(
+          fmt::format("recorded ladder {}: no range claim '{}'", l.rungs.front().file, l.claim));
+      continue;
+    }
+    if (rc->scenario.Describe() != l.scenario) {
+      warnings.push_back(fmt::format("recorded ladder {}: ran '{}', the claim's scenario is '{}'",
+                                     l.rungs.front().file, l.scenario, rc->scenario.Describe()));
+      continue;
+    }
+    const std::string line = fmt::format("recorded ladder, {}: {}", HoldText(l.hold), l.Describe());
+    c->verdict += fmt::format(
+        ". Not re-run here (section 'Range ladders too long to re-run "
+        "here'), the {}",
+        line);
+    // The summary's line too: the recorded answer is the one past the budget's cap.
+    if (!c->reason.empty()) c->reason += "; " + line;
+  }
 }
 
 Claim MeasureRange(const RangeClaim& rc, const ReproduceOptions& o) {
@@ -563,6 +594,10 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
     lap_start = now;
   };
   FigureWriter fig(o.out_dir, rep);
+  // Read first: a malformed file should stop the run before its minutes of work.
+  const std::vector<RecordedLadder> recorded =
+      o.recorded_dir.empty() ? std::vector<RecordedLadder>{}
+                             : GroupRecordedLadders(ReadRecordedRanges(o.recorded_dir));
   const TwrModel model(Ev3Spec().Resolve());
   const auto nfoc = Scenario(ControllerKind::kNfoc);
   const auto loc = Scenario(ControllerKind::kLoc);
@@ -1000,6 +1035,10 @@ ReproduceReport ReproducePaper(const ReproduceOptions& o) {
   ParallelFor(
       ranges.size(),
       [&](std::size_t i, unsigned) { range_claims[i] = MeasureRange(ranges[i], one); }, outer);
+  if (!o.recorded_dir.empty()) {
+    AttachRecordedLadders(ranges, range_claims, recorded, rep.warnings);
+    rep.tables.push_back(RecordedLaddersTable(recorded, o.recorded_dir));
+  }
   rep.claims.insert(rep.claims.end(), range_claims.begin(), range_claims.end());
   lap("range searches");
   // Right after the uncertain-robot ranges: each run in parallel inside, so one after the other.

@@ -59,6 +59,9 @@ struct ReproduceOptions {
   /// measured, with the settings printed beside it.
   bool quick = false;
   unsigned threads = 0;
+  /// A directory of recorded range ladders (recorded_ranges.hpp), read before anything runs and
+  /// shown as their own section, each ladder's answer also beside its claim; empty: none.
+  std::string recorded_dir;
   /// Extra figures (the controllability maps) drawn by the caller into out_dir; each returns the
   /// figure file names it wrote, relative to out_dir.
   std::vector<std::function<std::vector<std::string>(const std::string& out_dir)>> extra_figures;

@@ -1,0 +1,182 @@
+// The recorded range ladders (results/ranges/, nfoc/twr/recorded_ranges.hpp): the repository's
+// files read and still describe the scenarios the report's claims run; the ladder's convergence
+// rule is FindStabilisationLimitOverSteps'; malformed files are refused naming the file and field.
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "cli_run.hpp"
+#include "nfoc/error.hpp"
+#include "nfoc/twr/recorded_ranges.hpp"
+#include "nfoc/twr/scenario.hpp"
+
+namespace nfoc {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+const std::string kRepoDir = std::string(NFOC_SOURCE_DIR) + "/results/ranges";
+
+json Rung(double dt, std::optional<double> stable, std::optional<double> unstable) {
+  json range = {{"scenario", "nfoc, 48 V (augmented, Q_c printed)"},
+                {"hold", "rate"},
+                {"dt", dt},
+                {"resolution_deg", 0.1},
+                {"last_stable_deg", stable ? json(*stable) : json(nullptr)},
+                {"first_unstable_deg", unstable ? json(*unstable) : json(nullptr)},
+                {"failure_verdict", "unstable: stopped at t = 1 s, |psi| exceeded 135 deg"},
+                {"runs", 5},
+                {"precision", {{"max_bits", 2048}}},
+                {"control_failures", 0},
+                {"proved_falls", 0}};
+  return {{"claim", "range-nfoc-48"}, {"command", "nfoc range --json"},
+          {"commit", "abc1234"},      {"machine", "test"},
+          {"wall_s", 60.0},           {"range", range}};
+}
+
+class RecordedFiles : public testing_cli::CliTest {
+ protected:
+  void Write(const std::string& name, const json& j) const {
+    std::ofstream(dir_ / name) << j.dump(1);
+  }
+  void WriteText(const std::string& name, const std::string& text) const {
+    std::ofstream(dir_ / name) << text;
+  }
+  // The InputError's field for reading dir_ (or "" when it reads).
+  std::string ErrorField() const {
+    try {
+      GroupRecordedLadders(ReadRecordedRanges(dir_.string()));
+    } catch (const InputError& e) {
+      return e.field();
+    }
+    return "";
+  }
+};
+
+TEST(RecordedRanges, RepositoryFilesReadAndRunTheirClaimsScenarios) {
+  const std::vector<RecordedLadder> ladders = GroupRecordedLadders(ReadRecordedRanges(kRepoDir));
+  ASSERT_FALSE(ladders.empty());
+  TwrScenario nominal;
+  nominal.saturation_V = 48.0;
+  TwrScenario uncertain = nominal;
+  uncertain.plant = UncertainSpec(uncertain.design);
+  for (const RecordedLadder& l : ladders) {
+    // A Describe() that changed would leave the ladder beside no claim (a warning in the report).
+    if (l.claim == "range-nfoc-48")
+      EXPECT_EQ(l.scenario, nominal.Describe());
+    else if (l.claim == "range-nfoc-48-uncertain")
+      EXPECT_EQ(l.scenario, uncertain.Describe());
+    else
+      ADD_FAILURE() << "a ladder for claim " << l.claim << ", which the report does not measure";
+    for (std::size_t i = 1; i < l.rungs.size(); ++i)
+      EXPECT_LT(l.rungs[i].dt, l.rungs[i - 1].dt) << l.claim;
+    for (const RecordedRange& r : l.rungs) {
+      EXPECT_FALSE(r.command.empty()) << r.file;
+      EXPECT_NE(r.command.find("--dt"), std::string::npos) << r.file << ": a rung is one step";
+      EXPECT_GE(r.runs, 1) << r.file;
+    }
+  }
+}
+
+TEST_F(RecordedFiles, ConvergedWhenTheTwoFinestRungsAgreeWithinTheResolution) {
+  Write("a.json", Rung(2.5e-4, 67.5, 67.6));
+  Write("b.json", Rung(6.25e-5, 67.3, 67.4));  // read before c, sorted by step all the same
+  Write("c.json", Rung(1.25e-4, 67.3, 67.4));
+  const auto ladders = GroupRecordedLadders(ReadRecordedRanges(dir_.string()));
+  ASSERT_EQ(ladders.size(), 1u);
+  ASSERT_EQ(ladders[0].rungs.size(), 3u);
+  EXPECT_EQ(ladders[0].rungs[0].dt, 2.5e-4);
+  EXPECT_EQ(ladders[0].rungs[2].dt, 6.25e-5);
+  EXPECT_TRUE(ladders[0].converged);
+  EXPECT_NE(ladders[0].Describe().find("67.5, 67.3, 67.3 deg"), std::string::npos)
+      << ladders[0].Describe();
+  EXPECT_NE(ladders[0].Describe().find("converged at 0.1 deg"), std::string::npos);
+  const ReportTable t = RecordedLaddersTable(ladders, "here");
+  EXPECT_EQ(t.rows.size(), 3u);
+  for (const auto& row : t.rows) EXPECT_EQ(row.size(), t.header.size());
+  EXPECT_NE(t.note.find("does not re-run"), std::string::npos);
+}
+
+TEST_F(RecordedFiles, NotConvergedWhenTheLastHalvingMovesMoreThanTheResolution) {
+  Write("a.json", Rung(2.5e-4, 67.5, 67.6));
+  Write("b.json", Rung(1.25e-4, 67.3, 67.4));
+  const auto ladders = GroupRecordedLadders(ReadRecordedRanges(dir_.string()));
+  ASSERT_EQ(ladders.size(), 1u);
+  EXPECT_FALSE(ladders[0].converged);
+  EXPECT_NE(ladders[0].Describe().find("-0.2 deg"), std::string::npos) << ladders[0].Describe();
+}
+
+TEST_F(RecordedFiles, AnUnbracketedFinestRungIsNotConverged) {
+  // The search's hi end held: the answer is only "at least 67.4".
+  Write("a.json", Rung(1.25e-4, 67.3, 67.4));
+  Write("b.json", Rung(6.25e-5, 67.4, std::nullopt));
+  const auto ladders = GroupRecordedLadders(ReadRecordedRanges(dir_.string()));
+  ASSERT_EQ(ladders.size(), 1u);
+  EXPECT_FALSE(ladders[0].converged);
+  EXPECT_NE(ladders[0].Describe().find("not bracketed"), std::string::npos);
+}
+
+TEST_F(RecordedFiles, OtherHoldsAndClaimsAreOtherLadders) {
+  json b = Rung(1.25e-4, 71.6, 71.7);
+  b["range"]["hold"] = "control";
+  json c = Rung(1.25e-4, 63.9, 64.0);
+  c["claim"] = "range-nfoc-48-uncertain";
+  Write("a.json", Rung(1.25e-4, 67.3, 67.4));
+  Write("b.json", b);
+  Write("c.json", c);
+  EXPECT_EQ(GroupRecordedLadders(ReadRecordedRanges(dir_.string())).size(), 3u);
+}
+
+TEST_F(RecordedFiles, MalformedFilesNameTheFileAndTheField) {
+  Write("a.json", Rung(1.25e-4, 67.3, 67.4));
+  EXPECT_EQ(ErrorField(), "");
+  json j = Rung(1.25e-4, 67.3, 67.4);
+  j["range"].erase("dt");
+  Write("b.json", j);
+  EXPECT_EQ(ErrorField(), "b.json: range.dt");
+  j["range"]["dt"] = -1e-4;
+  Write("b.json", j);
+  EXPECT_EQ(ErrorField(), "b.json: range.dt");
+  j["range"]["dt"] = 1e-4;
+  j["range"]["hold"] = "value";
+  Write("b.json", j);
+  EXPECT_EQ(ErrorField(), "b.json: range.hold");
+  j["range"]["hold"] = "rate";
+  j["range"]["last_stable_deg"] = 67.5;  // above first_unstable_deg, 67.4
+  Write("b.json", j);
+  EXPECT_EQ(ErrorField(), "b.json: range.last_stable_deg");
+  j["range"]["last_stable_deg"] = "67.3";
+  Write("b.json", j);
+  EXPECT_EQ(ErrorField(), "b.json: range.last_stable_deg");
+  j["range"]["last_stable_deg"] = 67.3;
+  j.erase("commit");
+  Write("b.json", j);
+  EXPECT_EQ(ErrorField(), "b.json: commit");
+  WriteText("b.json", "{\"claim\": ");
+  EXPECT_EQ(ErrorField(), "b.json: file");
+  Write("b.json", Rung(1.25e-4, 67.3, 67.4));  // the same rung as a.json
+  EXPECT_EQ(ErrorField(), "b.json: range.dt");
+  fs::remove(dir_ / "b.json");
+  EXPECT_EQ(ErrorField(), "");
+  EXPECT_THROW(ReadRecordedRanges((dir_ / "missing").string()), InputError);
+}
+
+TEST_F(RecordedFiles, ReproduceRefusesABadDirectoryBeforeRunning) {
+  // Exit 2 and one line naming the flag or the file, before any experiment runs.
+  testing_cli::ExpectInputError(Run({"reproduce", "--out", (dir_ / "out").string(), "--recorded",
+                                     (dir_ / "missing").string()}),
+                                "--recorded");
+  json j = Rung(1.25e-4, 67.3, 67.4);
+  j["range"]["runs"] = 0;
+  fs::create_directories(dir_ / "bad");
+  std::ofstream(dir_ / "bad" / "r.json") << j.dump();
+  testing_cli::ExpectInputError(
+      Run({"reproduce", "--out", (dir_ / "out").string(), "--recorded", (dir_ / "bad").string()}),
+      "r.json: range.runs");
+}
+
+}  // namespace
+}  // namespace nfoc
