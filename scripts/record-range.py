@@ -64,7 +64,7 @@ def main(argv):
         stdout = result.read()
     if proc.returncode != 0:
         sys.exit(f"record-range: the command exited with {proc.returncode}; nothing written")
-    record["wall_s"] = round(time.monotonic() - start, 1)
+    record["wall_s"] = round(time.monotonic() - start, 3)
     record["range"] = json.loads(stdout)
     record["progress"] = progress
     with open(out, "w") as f:

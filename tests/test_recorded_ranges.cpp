@@ -1,6 +1,7 @@
 // The recorded range ladders (results/ranges/, nfoc/twr/recorded_ranges.hpp): the repository's
 // files read and still describe the scenarios the report's claims run; the ladder's convergence
 // rule is FindStabilisationLimitOverSteps'; malformed files are refused naming the file and field.
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
@@ -176,6 +177,38 @@ TEST_F(RecordedFiles, ReproduceRefusesABadDirectoryBeforeRunning) {
   testing_cli::ExpectInputError(
       Run({"reproduce", "--out", (dir_ / "out").string(), "--recorded", (dir_ / "bad").string()}),
       "r.json: range.runs");
+}
+
+TEST_F(RecordedFiles, TheRecorderWritesWhatTheReaderReads) {
+  if (std::system("command -v python3 >/dev/null 2>&1") != 0) GTEST_SKIP() << "no python3";
+  const fs::path out = dir_ / "loc.json";
+  const std::string cmd =
+      "python3 " +
+      testing_cli::ShellQuote(std::string(NFOC_SOURCE_DIR) + "/scripts/record-range.py") +
+      " range-loc " + testing_cli::ShellQuote(out.string()) + " -- " +
+      testing_cli::ShellQuote(NFOC_CLI_PATH) +
+      " range --controller loc --dt 1e-3 --duration 0.3 --lo 10 --hi 20 --resolution 2.5"
+      " --scan-step 5 --progress --json 2>/dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const RecordedRange r = ReadRecordedRange(out.string());
+  EXPECT_EQ(r.claim, "range-loc");
+  EXPECT_EQ(r.command.rfind("nfoc range --controller loc --dt 1e-3", 0), 0u) << r.command;
+  EXPECT_FALSE(r.commit.empty());
+  EXPECT_NE(r.machine.find("cores"), std::string::npos) << r.machine;
+  EXPECT_GT(r.wall_s, 0.0);
+  EXPECT_EQ(r.dt, 1e-3);
+  EXPECT_EQ(r.hold, "control");
+  EXPECT_EQ(r.resolution_deg, 2.5);
+  EXPECT_EQ(static_cast<long>(r.progress.size()), r.runs);  // one --progress line per run
+  // A command that fails writes nothing.
+  const fs::path bad = dir_ / "bad.json";
+  const std::string failing =
+      "python3 " +
+      testing_cli::ShellQuote(std::string(NFOC_SOURCE_DIR) + "/scripts/record-range.py") +
+      " range-loc " + testing_cli::ShellQuote(bad.string()) + " -- " +
+      testing_cli::ShellQuote(NFOC_CLI_PATH) + " range --dt -1 --json 2>/dev/null";
+  EXPECT_NE(std::system(failing.c_str()), 0);
+  EXPECT_FALSE(fs::exists(bad));
 }
 
 }  // namespace
