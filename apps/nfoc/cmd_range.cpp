@@ -1,8 +1,11 @@
 #include <chrono>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <set>
+#include <sstream>
 
 #include <fmt/format.h>
 
@@ -10,10 +13,58 @@
 #include "common.hpp"
 #include "nfoc/error.hpp"
 #include "nfoc/twr/range.hpp"
+#include "nfoc/twr/range_journal.hpp"
 #include "nfoc/twr/sweep_json.hpp"
+#include "nfoc/version.hpp"
 #include "scenario_options.hpp"
 
 namespace nfoc::cli {
+
+namespace {
+
+// What identifies the search's runs: the version and every option given, less those that only
+// steer the search (where it looks, its step, threads and output), in CLI11's config form.
+nlohmann::json JournalSearchKey(const CLI::App& sub) {
+  static const std::set<std::string> kSearchOnly = {"lo",      "hi",      "resolution", "scan-step",
+                                                    "hint",    "threads", "progress",   "json",
+                                                    "journal", "dt",      "min-dt"};
+  nlohmann::json options = nlohmann::json::array();
+  std::istringstream lines(sub.config_to_str(false, false));
+  for (std::string line; std::getline(lines, line);) {
+    const std::string key = line.substr(0, line.find('='));
+    if (!line.empty() && !kSearchOnly.count(key)) options.push_back(line);
+  }
+  return {{"nfoc", kVersion}, {"options", options}};
+}
+
+// The journal of one search: read once, then appended to a line per run, each line flushed so
+// that a kill loses at most the run in progress.
+class RangeJournalFile {
+ public:
+  RangeJournalFile(std::string path, nlohmann::json key)
+      : path_(std::move(path)), key_(std::move(key)) {
+    journal_ = AsFlag("journal", "--journal", [&] { return ReadRangeJournal(path_, key_); });
+    out_.open(path_, std::ios::app);
+    if (!out_) throw InputError("--journal", fmt::format("cannot append to '{}'", path_));
+  }
+  std::optional<RangeProbe> Find(double dt, double pitch_deg) const {
+    return journal_.Find(dt, pitch_deg);
+  }
+  void Append(double dt, const RangeProbe& p) {
+    out_ << RangeJournalLine(key_, dt, p) << '\n';
+    out_.flush();
+  }
+  std::size_t reusable() const { return journal_.runs.size(); }
+  long other_lines() const { return journal_.other_lines; }
+
+ private:
+  std::string path_;
+  nlohmann::json key_;
+  RangeJournal journal_;
+  std::ofstream out_;
+};
+
+}  // namespace
 
 Command AddRange(CLI::App& app) {
   struct Opts {
@@ -25,6 +76,7 @@ Command AddRange(CLI::App& app) {
     unsigned threads = 0;
     bool json = false, progress = false;
     std::string hold = "control";
+    std::string journal;
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand(
@@ -51,7 +103,12 @@ Command AddRange(CLI::App& app) {
   sub->add_flag("--progress", o->progress,
                 "print each run's step, pitch and verdict to stderr as it ends (a search at a "
                 "fine step can take hours; the result still comes at the end, on stdout)");
-  return [o]() {
+  sub->add_option("--journal", o->journal,
+                  "file of the search's runs, one JSON line appended as each ends; runs already "
+                  "in it under the same options, step and pitch are taken from it, not run again, "
+                  "so a search stopped before its end resumes there (options are compared as "
+                  "given: a changed file they name is not noticed)");
+  return [o, sub]() {
     TwrScenario scenario = o->scenario.Build();
     TwrRunOptions run;
     run.sim.duration = o->duration;
@@ -82,6 +139,7 @@ Command AddRange(CLI::App& app) {
       const auto start = std::chrono::steady_clock::now();
       ladder.on_probe = [start](double dt, const RangeProbe& p) {
         std::string line = p.verdict;
+        if (p.reused) line += " (from the journal)";
         const RunNumerics& n = p.numerics;
         if (n.precision && n.precision->multiprecision_updates() > 0)
           line += fmt::format("; {} multiprecision updates, up to {} bits",
@@ -97,6 +155,21 @@ Command AddRange(CLI::App& app) {
                    p.pitch_deg, line, since.count());
         std::fflush(stderr);
       };
+    }
+    std::shared_ptr<RangeJournalFile> journal;
+    if (!o->journal.empty()) {
+      journal = std::make_shared<RangeJournalFile>(o->journal, JournalSearchKey(*sub));
+      ladder.known = [journal](double dt, double pitch_deg) {
+        return journal->Find(dt, pitch_deg);
+      };
+      const auto logged = ladder.on_probe;
+      ladder.on_probe = [journal, logged](double dt, const RangeProbe& p) {
+        if (!p.reused) journal->Append(dt, p);
+        if (logged) logged(dt, p);
+      };
+      if (o->progress)
+        fmt::print(stderr, "range: journal {}: {} runs of this search to reuse, {} of others\n",
+                   o->journal, journal->reusable(), journal->other_lines());
     }
     run.sim.dt = ladder.first_dt;
     o->sampling.Apply(o->scenario, scenario, run.sim);

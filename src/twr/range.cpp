@@ -76,7 +76,16 @@ RangeLadderResult FindStabilisationLimitOverSteps(const TwrScenario& scenario,
     // The every-step loop's sensors sample at each rung's own step.
     TwrScenario sc = scenario;
     if (sc.sensing && r.sim.control_period == 0.0) sc.sensing->period_s = dt;
-    out.steps.push_back({dt, FindStabilisationLimit(MakeTwrProbe(sc, r, workers), o)});
+    StabilityProbe probe = MakeTwrProbe(sc, r, workers);
+    if (ladder.known)
+      probe = [run = std::move(probe), &ladder, dt](double pitch_deg, unsigned worker) {
+        if (std::optional<RangeProbe> k = ladder.known(dt, pitch_deg)) {
+          k->reused = true;
+          return *k;
+        }
+        return run(pitch_deg, worker);
+      };
+    out.steps.push_back({dt, FindStabilisationLimit(probe, o)});
     const auto n = out.steps.size();
     if (n >= 2) {
       const auto& a = out.steps[n - 2].range.last_stable_deg;

@@ -180,6 +180,7 @@ nlohmann::json RangeLadderJson(const RangeLadderResult& r, const TwrScenario& sc
       q["pitch_deg"] = p.pitch_deg;
       q["stable"] = p.stable;
       q["verdict"] = p.verdict;
+      q["reused"] = p.reused;
       probes.push_back(q);
     }
     e["probes"] = probes;

@@ -43,6 +43,8 @@ struct RangeProbe {
   bool stable = false;
   std::string verdict;
   RunNumerics numerics;
+  /// Not run by this search: taken from an earlier one's journal (StepLadderOptions::known).
+  bool reused = false;
 };
 
 struct RangeResult {

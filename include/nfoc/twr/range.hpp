@@ -2,6 +2,7 @@
 // The robot's stabilisation range: FindStabilisationLimit's probe for a TwrScenario, and the
 // range repeated at halved steps until it converges.
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,9 @@ struct StepLadderOptions {
   double min_dt = 1.25e-5;  ///< stop halving here even if not converged
   /// RangeSearchOptions::on_probe with the rung's step [s]; it replaces the search's own.
   std::function<void(double dt, const RangeProbe&)> on_probe;
+  /// A run already made at this step and pitch (an interrupted search's journal,
+  /// range_journal.hpp): used, marked reused, instead of running it again; none: run it.
+  std::function<std::optional<RangeProbe>(double dt, double pitch_deg)> known;
 
   /// False, and "field: what was expected" in *why (when given), unless both steps are finite
   /// and > 0 (first_dt reported as "dt"); Validate() throws that as InputError(field, what).

@@ -52,8 +52,9 @@ nlohmann::json RangeResultJson(const RangeResult& r);
 /// The step ladder's answer, as `nfoc range --json`: RangeResultJson of the final step with its
 /// dt, scenario, criterion, resolution_deg, duration_s, converged_in_dt, lo_deg, hi_deg, hint_deg
 /// (null without), for NFOC precision_setting and (auto) precision_cap_bits, and steps (each
-/// rung's RangeResultJson with its dt and probes: each run's pitch_deg, stable, verdict and
-/// RunNumericsJson, in the order run). @p run and @p search are what the ladder was given.
+/// rung's RangeResultJson with its dt and probes: each run's pitch_deg, stable, verdict, reused
+/// (taken from a journal) and RunNumericsJson, in the order run). @p run and @p search are what the
+/// ladder was given.
 nlohmann::json RangeLadderJson(const RangeLadderResult& r, const TwrScenario& scenario,
                                const TwrRunOptions& run, const RangeSearchOptions& search);
 
