@@ -120,6 +120,27 @@ TEST_F(RecordedFiles, AnUnbracketedFinestRungIsNotConverged) {
   EXPECT_NE(ladders[0].Describe().find("not bracketed"), std::string::npos);
 }
 
+TEST_F(RecordedFiles, TwoSearchesOfOneRungMakeOneBracket) {
+  // The first search's low end failed; a second one below it found the stable side.
+  Write("a.json", Rung(1.25e-4, 67.5, 67.6));
+  Write("b.json", Rung(6.25e-5, std::nullopt, 67.3));
+  json c = Rung(6.25e-5, 67.2, std::nullopt);
+  c["commit"] = "def5678";
+  Write("c.json", c);
+  const auto ladders = GroupRecordedLadders(ReadRecordedRanges(dir_.string()));
+  ASSERT_EQ(ladders.size(), 1u);
+  ASSERT_EQ(ladders[0].rungs.size(), 2u);
+  const RecordedRange& r = ladders[0].rungs[1];
+  EXPECT_EQ(r.last_stable_deg, 67.2);
+  EXPECT_EQ(r.first_unstable_deg, 67.3);
+  EXPECT_EQ(r.runs, 10);
+  EXPECT_EQ(r.wall_s, 120.0);
+  EXPECT_EQ(r.file, "b.json + c.json");
+  EXPECT_EQ(r.commit, "abc1234, def5678");
+  EXPECT_FALSE(ladders[0].converged);  // 67.5 then 67.2
+  EXPECT_NE(ladders[0].Describe().find("-0.3 deg"), std::string::npos) << ladders[0].Describe();
+}
+
 TEST_F(RecordedFiles, OtherHoldsAndClaimsAreOtherLadders) {
   json b = Rung(1.25e-4, 71.6, 71.7);
   b["range"]["hold"] = "control";
@@ -158,8 +179,8 @@ TEST_F(RecordedFiles, MalformedFilesNameTheFileAndTheField) {
   EXPECT_EQ(ErrorField(), "b.json: commit");
   WriteText("b.json", "{\"claim\": ");
   EXPECT_EQ(ErrorField(), "b.json: file");
-  Write("b.json", Rung(1.25e-4, 67.3, 67.4));  // the same rung as a.json
-  EXPECT_EQ(ErrorField(), "b.json: range.dt");
+  Write("b.json", Rung(1.25e-4, 67.4, std::nullopt));  // a.json has 67.4 fail
+  EXPECT_EQ(ErrorField(), "b.json: range.last_stable_deg");
   fs::remove(dir_ / "b.json");
   EXPECT_EQ(ErrorField(), "");
   EXPECT_THROW(ReadRecordedRanges((dir_ / "missing").string()), InputError);

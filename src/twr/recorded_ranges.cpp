@@ -66,6 +66,38 @@ std::string Deg(const std::optional<double>& v) {
   return v ? fmt::format("{:.1f}", *v) : std::string("none");
 }
 
+// Two searches of one rung (a second one over points the first did not reach) as one: its
+// stable end the higher, its failure the lower, which must stay above it.
+void Merge(RecordedRange& into, const RecordedRange& r) {
+  const auto higher = [](std::optional<double> a, std::optional<double> b) {
+    return a && b ? std::optional(std::max(*a, *b)) : a ? a : b;
+  };
+  std::optional<double> failure = into.first_unstable_deg;
+  std::string verdict = into.failure_verdict;
+  if (r.first_unstable_deg && (!failure || *r.first_unstable_deg < *failure)) {
+    failure = r.first_unstable_deg;
+    verdict = r.failure_verdict;
+  }
+  const std::optional<double> stable = higher(into.last_stable_deg, r.last_stable_deg);
+  if (stable && failure && !(*stable < *failure))
+    throw InputError(fmt::format("{}: range.last_stable_deg", r.file),
+                     fmt::format("{:g} deg is stable at dt {:g} s where {} has it fail ({:g} deg)",
+                                 *stable, r.dt, into.file, *failure));
+  into.file += " + " + r.file;
+  into.command += "; " + r.command;
+  if (into.commit != r.commit) into.commit += ", " + r.commit;
+  if (into.machine != r.machine) into.machine += "; " + r.machine;
+  into.wall_s += r.wall_s;
+  into.progress.insert(into.progress.end(), r.progress.begin(), r.progress.end());
+  into.last_stable_deg = stable;
+  into.first_unstable_deg = failure;
+  into.failure_verdict = verdict;
+  into.runs += r.runs;
+  if (r.max_bits) into.max_bits = std::max(into.max_bits.value_or(0), *r.max_bits);
+  into.control_failures += r.control_failures;
+  into.proved_falls += r.proved_falls;
+}
+
 }  // namespace
 
 std::string HoldText(const std::string& hold) {
@@ -148,11 +180,12 @@ std::vector<RecordedLadder> GroupRecordedLadders(const std::vector<RecordedRange
       out.push_back({r.claim, r.scenario, r.hold, r.resolution_deg, {}, false});
       it = out.end() - 1;
     }
-    for (const RecordedRange& other : it->rungs)
-      if (other.dt == r.dt)
-        throw InputError(fmt::format("{}: range.dt", r.file),
-                         fmt::format("records the same rung as {} (dt {:g} s)", other.file, r.dt));
-    it->rungs.push_back(r);
+    const auto same = std::find_if(it->rungs.begin(), it->rungs.end(),
+                                   [&](const RecordedRange& o) { return o.dt == r.dt; });
+    if (same == it->rungs.end())
+      it->rungs.push_back(r);
+    else
+      Merge(*same, r);
   }
   for (RecordedLadder& l : out) {
     std::sort(l.rungs.begin(), l.rungs.end(),

@@ -54,7 +54,9 @@ RecordedRange ReadRecordedRange(const std::string& path);
 /// is not a directory, and ReadRecordedRange's errors.
 std::vector<RecordedRange> ReadRecordedRanges(const std::string& dir);
 
-/// The rungs of one claim under one scenario, hold and resolution, coarsest step first.
+/// The rungs of one claim under one scenario, hold and resolution, coarsest step first (a rung
+/// made of several files lists them in file, command, commit and machine, its runs and wall time
+/// summed).
 struct RecordedLadder {
   std::string claim, scenario, hold;
   double resolution_deg = 0.0;
@@ -67,8 +69,11 @@ struct RecordedLadder {
   std::string Describe() const;
 };
 
-/// Groups @p ranges into ladders (in order of first appearance). @throws InputError("<file>:
-/// range.dt", ...) when two files record the same rung.
+/// Groups @p ranges into ladders (in order of first appearance). Files of the same rung are
+/// searches over different points of it (a second search below the first one's failure): they
+/// make one rung, its stable end the highest of theirs and its failure the lowest.
+/// @throws InputError("<file>: range.last_stable_deg", ...) when one has stable what another
+/// has fail.
 std::vector<RecordedLadder> GroupRecordedLadders(const std::vector<RecordedRange>& ranges);
 
 /// The report's section of recorded ladders: one row per rung, its note saying they are recorded
