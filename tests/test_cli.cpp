@@ -295,6 +295,26 @@ TEST_F(Cli, RangeProgressLogsEachRunToStderr) {
   }
 }
 
+TEST_F(Cli, RangeAscendingGivesTheBisectionsAnswer) {
+  const std::vector<std::string> args = {
+      "range", "--controller", "loc",  "--dt", "1e-3",         "--duration", "3",
+      "--lo",  "60",           "--hi", "70",   "--resolution", "0.5",        "--json"};
+  const Result bisected = Run(args);
+  std::vector<std::string> up = args;
+  up.push_back("--ascend");
+  const Result ascended = Run(up);
+  ASSERT_EQ(bisected.code, 0) << bisected.err;
+  ASSERT_EQ(ascended.code, 0) << ascended.err;
+  const nlohmann::json b = nlohmann::json::parse(bisected.out);
+  const nlohmann::json a = nlohmann::json::parse(ascended.out);
+  ASSERT_FALSE(b.at("last_stable_deg").is_null());
+  EXPECT_EQ(a.at("last_stable_deg"), b.at("last_stable_deg"));
+  EXPECT_EQ(a.at("first_unstable_deg"), b.at("first_unstable_deg"));
+  std::vector<std::string> hinted = up;
+  hinted.insert(hinted.end(), {"--hint", "65"});
+  ExpectInputError(Run(hinted), "--hint");
+}
+
 TEST_F(Cli, SimulateCsvFollowsDtAndDuration) {
   const fs::path csv = dir_ / "coarse.csv";
   const Result r = Run({"simulate", "--controller", "loc", "--pitch", "3", "--dt", "0.01",

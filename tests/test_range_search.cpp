@@ -140,6 +140,47 @@ TEST(RangeSearch, ReportsStableIslandsAboveTheFirstFailure) {
   EXPECT_LT(r.stable_above_failure.back(), 70.0);
 }
 
+TEST(RangeSearch, AscendingFindsTheBoundaryWithAtMostTwoFailures) {
+  // A failure costs most: the walk up stops at the first, so it makes one or two (the pair).
+  for (double boundary : {52.347, 52.351, 50.0001}) {
+    RangeSearchOptions o;
+    o.lo_deg = 50.0;
+    o.hi_deg = 55.0;
+    o.resolution_deg = 0.1;
+    o.ascend = true;
+    for (unsigned threads : {1u, 2u}) {
+      o.parallel.threads = threads;
+      const RangeResult r = FindStabilisationLimit(Threshold(boundary), o);
+      ASSERT_TRUE(r.last_stable_deg && r.first_unstable_deg) << boundary;
+      EXPECT_NEAR(*r.last_stable_deg, std::floor((boundary - 50.0) / 0.1) * 0.1 + 50.0, 1e-9);
+      EXPECT_NEAR(*r.first_unstable_deg - *r.last_stable_deg, 0.1, 1e-9);
+      const auto failures = std::count_if(r.probes.begin(), r.probes.end(),
+                                          [](const RangeProbe& p) { return !p.stable; });
+      EXPECT_GE(failures, 1);
+      EXPECT_LE(failures, 2) << boundary;
+      // Every grid point up to the failure, in order, each once.
+      for (std::size_t i = 0; i < r.probes.size(); ++i)
+        EXPECT_NEAR(r.probes[i].pitch_deg, 50.0 + 0.1 * static_cast<double>(i), 1e-9);
+    }
+  }
+  RangeSearchOptions o;
+  o.ascend = true;
+  EXPECT_FALSE(FindStabilisationLimit(Threshold(-1.0), o).last_stable_deg);  // lo fails
+  EXPECT_EQ(*FindStabilisationLimit(Threshold(1e3), o).last_stable_deg, 90.0);
+  // An island above the failure in its pair is reported.
+  const StabilityProbe island = [](double p, unsigned) {
+    const bool ok = p < 1.0 || (p > 1.05 && p < 1.15);
+    return RangeProbe{p, ok, ok ? "ok" : "fell", {}};
+  };
+  o.resolution_deg = 0.1;
+  const RangeResult r = FindStabilisationLimit(island, o);
+  EXPECT_NEAR(*r.first_unstable_deg, 1.0, 1e-9);
+  ASSERT_EQ(r.stable_above_failure.size(), 1u);
+  EXPECT_NEAR(r.stable_above_failure[0], 1.1, 1e-9);
+  o.hint_deg = 1.0;
+  EXPECT_THROW(FindStabilisationLimit(island, o), InputError);
+}
+
 TEST(RangeSearch, RejectsBadOptionsByField) {
   RangeSearchOptions o;
   o.resolution_deg = 0.0;

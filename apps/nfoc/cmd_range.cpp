@@ -27,7 +27,7 @@ namespace {
 nlohmann::json JournalSearchKey(const CLI::App& sub) {
   static const std::set<std::string> kSearchOnly = {"lo",      "hi",      "resolution", "scan-step",
                                                     "hint",    "threads", "progress",   "json",
-                                                    "journal", "dt",      "min-dt"};
+                                                    "journal", "dt",      "min-dt",     "ascend"};
   nlohmann::json options = nlohmann::json::array();
   std::istringstream lines(sub.config_to_str(false, false));
   for (std::string line; std::getline(lines, line);) {
@@ -74,7 +74,7 @@ Command AddRange(CLI::App& app) {
     double min_dt = 1.25e-5;
     std::optional<double> hint;
     unsigned threads = 0;
-    bool json = false, progress = false;
+    bool json = false, progress = false, ascend = false;
     std::string hold = "control";
     std::string journal;
   };
@@ -97,6 +97,10 @@ Command AddRange(CLI::App& app) {
                   "a previous answer [deg] (say at twice the step): the first step brackets around "
                   "it, widening until its ends are stable and unstable, instead of scanning --lo "
                   "to --hi");
+  sub->add_flag("--ascend", o->ascend,
+                "walk up from --lo one grid step at a time (two runs at once) until the first "
+                "failure, instead of scanning and bisecting: fewer failing runs, for searches "
+                "where those cost most (the 48 V windup's falls); --lo must be stable");
   AddHoldOption(*sub, o->hold);
   sub->add_option("--threads", o->threads, "worker threads (0: every core)")->capture_default_str();
   sub->add_flag("--json", o->json, "print the result as JSON");
@@ -119,6 +123,7 @@ Command AddRange(CLI::App& app) {
     search.scan_step_deg = o->scan_step;
     search.parallel.threads = o->threads;
     search.hint_deg = o->hint;
+    search.ascend = o->ascend;
     search.parallel.progress_label = "range";
     // The library names lo and hi; a search outside the criterion's pitch range is refused
     // before any run.

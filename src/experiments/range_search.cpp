@@ -21,6 +21,7 @@ bool RangeSearchOptions::IsValid(std::string* why) const {
     if (FieldError e = internal::CheckPositive("scan_step", scan_step_deg)) return e;
     if (scan_step_deg < resolution_deg)
       return FieldError{"scan_step", "must be at least the resolution"};
+    if (hint_deg && ascend) return FieldError{"hint", "cannot be given with ascend"};
     if (hint_deg) {
       if (FieldError e = internal::CheckFinite("hint", *hint_deg)) return e;
       if (*hint_deg < lo_deg || *hint_deg > hi_deg)
@@ -71,6 +72,28 @@ RangeResult Search(const StabilityProbe& probe, const RangeSearchOptions& o) {
 
   long good = 0, bad = 0;
   std::string bad_verdict;
+  if (o.ascend) {
+    for (long i = 0; i <= grid_max; i += 2) {
+      std::vector<long> pair = {i};
+      if (i + 1 <= grid_max) pair.push_back(i + 1);
+      const std::vector<RangeProbe> got = run(pair, o.parallel);
+      for (std::size_t k = 0; k < got.size(); ++k) {
+        if (got[k].stable) continue;
+        if (pair[k] == 0) {
+          result.first_unstable_deg = at(0);
+        } else {
+          result.last_stable_deg = at(pair[k] - 1);
+          result.first_unstable_deg = at(pair[k]);
+        }
+        result.failure_verdict = got[k].verdict;
+        if (k == 0 && got.size() == 2 && got[1].stable)
+          result.stable_above_failure.push_back(got[1].pitch_deg);
+        return result;
+      }
+    }
+    result.last_stable_deg = at(grid_max);
+    return result;
+  }
   if (o.hint_deg) {
     // Bracket around the hint: widen each side until it holds, so the hint only saves work.
     const long h = std::clamp(std::lround((*o.hint_deg - o.lo_deg) / res), 0L, grid_max);

@@ -70,8 +70,9 @@ RangeLadderResult FindStabilisationLimitOverSteps(const TwrScenario& scenario,
       o.parallel.progress_label = fmt::format("{} dt={:g}", options.parallel.progress_label, dt);
     if (ladder.on_probe)
       o.on_probe = [&ladder, dt](const RangeProbe& p) { ladder.on_probe(dt, p); };
-    // Finer steps start from the previous answer; the first step scans the whole interval.
-    if (!out.steps.empty() && out.steps.back().range.last_stable_deg)
+    // Finer steps start from the previous answer; the first step scans the whole interval (an
+    // ascending search walks up from lo at every step).
+    if (!o.ascend && !out.steps.empty() && out.steps.back().range.last_stable_deg)
       o.hint_deg = out.steps.back().range.last_stable_deg;
     // The every-step loop's sensors sample at each rung's own step.
     TwrScenario sc = scenario;
