@@ -137,6 +137,12 @@ TEST_F(RecordedFiles, TwoSearchesOfOneRungMakeOneBracket) {
   EXPECT_EQ(r.wall_s, 120.0);
   EXPECT_EQ(r.file, "b.json + c.json");
   EXPECT_EQ(r.commit, "abc1234, def5678");
+  EXPECT_EQ(r.searches, 2);
+  const ReportTable t = RecordedLaddersTable(ladders, "here");
+  ASSERT_EQ(t.rows.size(), 2u);
+  EXPECT_NE(t.rows[1].back().find("1 more searches of this step, files b.json + c.json"),
+            std::string::npos)
+      << t.rows[1].back();
   EXPECT_FALSE(ladders[0].converged);  // 67.5 then 67.2
   EXPECT_NE(ladders[0].Describe().find("-0.3 deg"), std::string::npos) << ladders[0].Describe();
 }

@@ -84,9 +84,9 @@ void Merge(RecordedRange& into, const RecordedRange& r) {
                      fmt::format("{:g} deg is stable at dt {:g} s where {} has it fail ({:g} deg)",
                                  *stable, r.dt, into.file, *failure));
   into.file += " + " + r.file;
-  into.command += "; " + r.command;
-  if (into.commit != r.commit) into.commit += ", " + r.commit;
-  if (into.machine != r.machine) into.machine += "; " + r.machine;
+  ++into.searches;
+  if (into.commit.find(r.commit) == std::string::npos) into.commit += ", " + r.commit;
+  if (into.machine.find(r.machine) == std::string::npos) into.machine += "; " + r.machine;
   into.wall_s += r.wall_s;
   into.progress.insert(into.progress.end(), r.progress.begin(), r.progress.end());
   into.last_stable_deg = stable;
@@ -250,7 +250,9 @@ ReportTable RecordedLaddersTable(const std::vector<RecordedLadder>& ladders,
                : "none",
            fmt::format("{}", r.runs), r.max_bits ? fmt::format("{}", *r.max_bits) : "-",
            fmt::format("{:.0f} min", r.wall_s / 60.0), r.commit,
-           fmt::format("{} ({})", r.command, r.machine)});
+           r.searches == 1 ? fmt::format("{} ({})", r.command, r.machine)
+                           : fmt::format("{} and {} more searches of this step, files {} ({})",
+                                         r.command, r.searches - 1, r.file, r.machine)});
   return t;
 }
 

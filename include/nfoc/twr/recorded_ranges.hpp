@@ -40,6 +40,7 @@ struct RecordedRange {
   long runs = 0;
   std::optional<int> max_bits;  ///< the highest working precision any probe reached
   long control_failures = 0, proved_falls = 0;
+  int searches = 1;  ///< files merged into this rung (command is the first one's)
 };
 
 /// "x6's input held as a rate" for "rate", "the control held per step" (the paper's) otherwise.
@@ -55,8 +56,8 @@ RecordedRange ReadRecordedRange(const std::string& path);
 std::vector<RecordedRange> ReadRecordedRanges(const std::string& dir);
 
 /// The rungs of one claim under one scenario, hold and resolution, coarsest step first (a rung
-/// made of several files lists them in file, command, commit and machine, its runs and wall time
-/// summed).
+/// made of several files lists them in file, commit and machine, its runs and wall time summed,
+/// the first file's command and the number of searches).
 struct RecordedLadder {
   std::string claim, scenario, hold;
   double resolution_deg = 0.0;
