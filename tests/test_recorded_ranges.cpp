@@ -118,6 +118,8 @@ TEST_F(RecordedFiles, AnUnbracketedFinestRungIsNotConverged) {
   ASSERT_EQ(ladders.size(), 1u);
   EXPECT_FALSE(ladders[0].converged);
   EXPECT_NE(ladders[0].Describe().find("not bracketed"), std::string::npos);
+  EXPECT_NE(ladders[0].Describe().find("67.3, >= 67.4 deg"), std::string::npos)
+      << ladders[0].Describe();
 }
 
 TEST_F(RecordedFiles, TwoSearchesOfOneRungMakeOneBracket) {

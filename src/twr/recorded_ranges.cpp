@@ -205,7 +205,10 @@ std::vector<RecordedLadder> GroupRecordedLadders(const std::vector<RecordedRange
 std::string RecordedLadder::Describe() const {
   std::vector<std::string> answers, steps;
   for (const RecordedRange& r : rungs) {
-    answers.push_back(Deg(r.last_stable_deg));
+    // An unbracketed rung is a bound: every run up to its top held, or even its bottom failed.
+    answers.push_back(!r.first_unstable_deg ? ">= " + Deg(r.last_stable_deg)
+                      : !r.last_stable_deg  ? "< " + Deg(r.first_unstable_deg)
+                                            : Deg(r.last_stable_deg));
     steps.push_back(fmt::format("{:g}", r.dt));
   }
   std::string out =
