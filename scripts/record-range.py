@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
 """Run one `nfoc range --json` rung and keep it as a recorded ladder rung (results/ranges/).
 
-Usage: scripts/record-range.py CLAIM OUT.json -- nfoc range ... --json [--progress]
+Usage: scripts/record-range.py [--commit C] CLAIM OUT.json -- nfoc range ... --json [--progress]
 
 Writes OUT.json in the format of include/nfoc/twr/recorded_ranges.hpp: the claim id, the command
-as run, the commit of the working tree (with "+dirty" when it has changes), the machine (cores,
+as run, the commit its nfoc was built from (--commit; by default this working tree's HEAD, with
+"+dirty" when it has changes, which is right only for a binary built from the tree as it is when
+the run starts: copy a binary aside for a long run and say its commit), the machine (cores,
 memory, load when it started), the wall time, the range's JSON unchanged and its --progress lines.
 The run's stderr is also passed through as it comes, so a search of hours can be watched.
 """
@@ -42,12 +44,15 @@ def machine():
 
 
 def main(argv):
+    built = None
+    if len(argv) >= 2 and argv[0] == "--commit":
+        built, argv = argv[1], argv[2:]
     if len(argv) < 4 or argv[2] != "--":
         sys.exit(__doc__.strip().splitlines()[2])
     claim, out, cmd = argv[0], argv[1], argv[3:]
     if "--json" not in cmd:
         sys.exit("record-range: the command must print JSON (--json)")
-    record = {"claim": claim, "command": shlex.join(["nfoc"] + cmd[1:]), "commit": commit(),
+    record = {"claim": claim, "command": shlex.join(["nfoc"] + cmd[1:]), "commit": built or commit(),
               "machine": machine()}
     start = time.monotonic()
     # stdout to a file: a pipe read only after stderr closes could fill and stall the run.

@@ -229,6 +229,15 @@ TEST_F(RecordedFiles, TheRecorderWritesWhatTheReaderReads) {
   EXPECT_EQ(r.hold, "control");
   EXPECT_EQ(r.resolution_deg, 2.5);
   EXPECT_EQ(static_cast<long>(r.progress.size()), r.runs);  // one --progress line per run
+  // The commit the binary was built from, when it is not the tree's.
+  const fs::path stated = dir_ / "stated.json";
+  std::string with_commit = cmd;
+  with_commit.replace(with_commit.find(" range-loc "), 11, " --commit deadbee range-loc ");
+  with_commit.replace(with_commit.find(testing_cli::ShellQuote(out.string())),
+                      testing_cli::ShellQuote(out.string()).size(),
+                      testing_cli::ShellQuote(stated.string()));
+  ASSERT_EQ(std::system(with_commit.c_str()), 0) << with_commit;
+  EXPECT_EQ(ReadRecordedRange(stated.string()).commit, "deadbee");
   // A command that fails writes nothing.
   const fs::path bad = dir_ / "bad.json";
   const std::string failing =
