@@ -122,7 +122,9 @@ TEST_F(Journal, AResumedSearchReusesItsRunsAndGivesTheSameAnswer) {
   EXPECT_EQ(lines, runs);
   const testing_cli::CliResult third = Run(args);
   ASSERT_EQ(third.code, 0) << third.err;
-  for (const auto& s : json::parse(third.out).at("steps"))
+  // Named: a loop over a temporary's member would outlive the temporary.
+  const json c = json::parse(third.out);
+  for (const auto& s : c.at("steps"))
     for (const auto& p : s.at("probes")) EXPECT_TRUE(p.at("reused").get<bool>());
 
   // Another option is another search: nothing reused.
@@ -130,7 +132,8 @@ TEST_F(Journal, AResumedSearchReusesItsRunsAndGivesTheSameAnswer) {
   other[6] = "2.5";  // --duration
   const testing_cli::CliResult o = Run(other);
   ASSERT_EQ(o.code, 0) << o.err;
-  for (const auto& s : json::parse(o.out).at("steps"))
+  const json d = json::parse(o.out);
+  for (const auto& s : d.at("steps"))
     for (const auto& p : s.at("probes")) EXPECT_FALSE(p.at("reused").get<bool>());
 }
 
