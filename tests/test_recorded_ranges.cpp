@@ -149,6 +149,16 @@ TEST_F(RecordedFiles, TwoSearchesOfOneRungMakeOneBracket) {
   EXPECT_NE(ladders[0].Describe().find("-0.3 deg"), std::string::npos) << ladders[0].Describe();
 }
 
+TEST_F(RecordedFiles, RunsTakenFromAJournalAreNotCountedAgain) {
+  json j = Rung(1.25e-4, 55.0, std::nullopt);
+  j["range"]["runs"] = 2;
+  j["range"]["steps"] = {
+      {{"probes",
+        {{{"pitch_deg", 54.9}, {"reused", true}}, {{"pitch_deg", 55.0}, {"reused", false}}}}}};
+  Write("a.json", j);
+  EXPECT_EQ(ReadRecordedRange((dir_ / "a.json").string()).runs, 1);
+}
+
 TEST_F(RecordedFiles, OtherHoldsAndClaimsAreOtherLadders) {
   json b = Rung(1.25e-4, 71.6, 71.7);
   b["range"]["hold"] = "control";

@@ -147,6 +147,19 @@ RecordedRange ReadRecordedRange(const std::string& path) {
   r.failure_verdict = in.String(range, "failure_verdict", "range.failure_verdict");
   r.runs = in.Count(range, "runs", "range.runs");
   if (r.runs == 0) in.Fail("range.runs", "must be at least 1");
+  // The runs it made: those a resumed search took from its journal were counted where made.
+  if (const auto steps = range.find("steps"); steps != range.end() && steps->is_array()) {
+    long made = 0;
+    bool listed = false;
+    for (const json& step : *steps) {
+      const auto probes = step.find("probes");
+      if (probes == step.end() || !probes->is_array()) continue;
+      listed = true;
+      for (const json& p : *probes)
+        if (!p.is_object() || !p.value("reused", false)) ++made;
+    }
+    if (listed) r.runs = made;
+  }
   if (const auto p = range.find("precision"); p != range.end())
     r.max_bits = static_cast<int>(in.Count(*p, "max_bits", "range.precision.max_bits"));
   if (range.contains("control_failures"))

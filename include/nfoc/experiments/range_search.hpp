@@ -30,8 +30,8 @@ struct RangeSearchOptions {
   std::optional<double> hint_deg;
   /// Instead of scanning and bisecting: walk up the grid from lo_deg, two points at a time
   /// whatever the number of threads, until the first failure. Where a failing run costs far more
-  /// than a stable one (through the 48 V windup a fall takes an hour at 1.25e-4 s, a balance half
-  /// a minute), this spends one or two failures where a bisection spends several. Not with a hint.
+  /// than a stable one (through the 48 V windup a fall costs tens of balances, BENCHMARKS.md
+  /// section 4), this spends one or two failures where a bisection spends several. Not with a hint.
   bool ascend = false;
   /// Called with each probe as it finishes, one call at a time, before the search moves on: a
   /// log for searches that run for hours (the result lists every probe only at the end).

@@ -37,6 +37,8 @@ struct RecordedRange {
   double resolution_deg = 0.0;
   std::optional<double> last_stable_deg, first_unstable_deg;
   std::string failure_verdict;  ///< why first_unstable_deg fails
+  /// The runs the search made: its probes less those it took from a journal (all of range.runs
+  /// when the file lists no probes).
   long runs = 0;
   std::optional<int> max_bits;  ///< the highest working precision any probe reached
   long control_failures = 0, proved_falls = 0;
