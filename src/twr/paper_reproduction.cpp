@@ -232,10 +232,8 @@ void AttachRecordedLadders(const std::vector<RangeClaim>& ranges, std::vector<Cl
       continue;
     }
     const std::string line = fmt::format("recorded ladder, {}: {}", HoldText(l.hold), l.Describe());
-    c->verdict += fmt::format(
-        ". Not re-run here (section 'Range ladders too long to re-run "
-        "here'), the {}",
-        line);
+    c->verdict +=
+        fmt::format(". Not re-run here (section '{}'), the {}", kRecordedLaddersTitle, line);
     // The summary's line too: the recorded answer is the one past the budget's cap.
     if (!c->reason.empty()) c->reason += "; " + line;
   }

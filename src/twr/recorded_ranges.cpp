@@ -17,45 +17,45 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-// Typed reads of one file's fields, each failure an InputError naming the file and the key.
+// Typed reads of one file's fields, each failure an InputError naming the file and the field's
+// path ("range.dt": the key "dt" of the object "range").
 class Reader {
  public:
   explicit Reader(std::string file) : file_(std::move(file)) {}
 
-  [[noreturn]] void Fail(const std::string& key, const std::string& what) const {
-    throw InputError(fmt::format("{}: {}", file_, key), what);
+  [[noreturn]] void Fail(const std::string& path, const std::string& what) const {
+    throw InputError(fmt::format("{}: {}", file_, path), what);
   }
-  const json& Get(const json& obj, const std::string& key, const std::string& path) const {
-    const auto it = obj.find(key);
+  const json& Get(const json& obj, const std::string& path) const {
+    const auto it = obj.find(path.substr(path.rfind('.') + 1));
     if (it == obj.end()) Fail(path, "missing");
     return *it;
   }
-  std::string String(const json& obj, const std::string& key, const std::string& path) const {
-    const json& v = Get(obj, key, path);
+  std::string String(const json& obj, const std::string& path) const {
+    const json& v = Get(obj, path);
     if (!v.is_string()) Fail(path, "must be a string");
     return v.get<std::string>();
   }
-  double Number(const json& obj, const std::string& key, const std::string& path) const {
-    const json& v = Get(obj, key, path);
+  double Number(const json& obj, const std::string& path) const {
+    const json& v = Get(obj, path);
     if (!v.is_number()) Fail(path, "must be a number");
     const double x = v.get<double>();
     if (!std::isfinite(x)) Fail(path, "must be finite");
     return x;
   }
-  double Positive(const json& obj, const std::string& key, const std::string& path) const {
-    const double x = Number(obj, key, path);
+  double Positive(const json& obj, const std::string& path) const {
+    const double x = Number(obj, path);
     if (!(x > 0.0)) Fail(path, fmt::format("must be > 0, got {:g}", x));
     return x;
   }
-  long Count(const json& obj, const std::string& key, const std::string& path) const {
-    const json& v = Get(obj, key, path);
+  long Count(const json& obj, const std::string& path) const {
+    const json& v = Get(obj, path);
     if (!v.is_number_integer() || v.get<long>() < 0) Fail(path, "must be a whole number >= 0");
     return v.get<long>();
   }
-  std::optional<double> Angle(const json& obj, const std::string& key,
-                              const std::string& path) const {
-    if (Get(obj, key, path).is_null()) return std::nullopt;
-    return Number(obj, key, path);
+  std::optional<double> Angle(const json& obj, const std::string& path) const {
+    if (Get(obj, path).is_null()) return std::nullopt;
+    return Number(obj, path);
   }
 
  private:
@@ -119,11 +119,11 @@ RecordedRange ReadRecordedRange(const std::string& path) {
     in.Fail("file", fmt::format("not JSON ({})", e.what()));
   }
   if (!j.is_object()) in.Fail("file", "must hold one JSON object");
-  r.claim = in.String(j, "claim", "claim");
-  r.command = in.String(j, "command", "command");
-  r.commit = in.String(j, "commit", "commit");
-  r.machine = in.String(j, "machine", "machine");
-  r.wall_s = in.Positive(j, "wall_s", "wall_s");
+  r.claim = in.String(j, "claim");
+  r.command = in.String(j, "command");
+  r.commit = in.String(j, "commit");
+  r.machine = in.String(j, "machine");
+  r.wall_s = in.Positive(j, "wall_s");
   if (const auto p = j.find("progress"); p != j.end()) {
     if (!p->is_array()) in.Fail("progress", "must be a list of lines");
     for (const json& line : *p) {
@@ -131,21 +131,21 @@ RecordedRange ReadRecordedRange(const std::string& path) {
       r.progress.push_back(line.get<std::string>());
     }
   }
-  const json& range = in.Get(j, "range", "range");
+  const json& range = in.Get(j, "range");
   if (!range.is_object()) in.Fail("range", "must be `nfoc range --json`'s object");
-  r.scenario = in.String(range, "scenario", "range.scenario");
-  r.hold = in.String(range, "hold", "range.hold");
+  r.scenario = in.String(range, "range.scenario");
+  r.hold = in.String(range, "range.hold");
   if (r.hold != "control" && r.hold != "rate")
     in.Fail("range.hold", fmt::format("must be control or rate, got '{}'", r.hold));
-  r.dt = in.Positive(range, "dt", "range.dt");
-  r.resolution_deg = in.Positive(range, "resolution_deg", "range.resolution_deg");
-  r.last_stable_deg = in.Angle(range, "last_stable_deg", "range.last_stable_deg");
-  r.first_unstable_deg = in.Angle(range, "first_unstable_deg", "range.first_unstable_deg");
+  r.dt = in.Positive(range, "range.dt");
+  r.resolution_deg = in.Positive(range, "range.resolution_deg");
+  r.last_stable_deg = in.Angle(range, "range.last_stable_deg");
+  r.first_unstable_deg = in.Angle(range, "range.first_unstable_deg");
   if (r.last_stable_deg && r.first_unstable_deg && !(*r.last_stable_deg < *r.first_unstable_deg))
     in.Fail("range.last_stable_deg", fmt::format("must be below first_unstable_deg ({:g} >= {:g})",
                                                  *r.last_stable_deg, *r.first_unstable_deg));
-  r.failure_verdict = in.String(range, "failure_verdict", "range.failure_verdict");
-  r.runs = in.Count(range, "runs", "range.runs");
+  r.failure_verdict = in.String(range, "range.failure_verdict");
+  r.runs = in.Count(range, "range.runs");
   if (r.runs == 0) in.Fail("range.runs", "must be at least 1");
   // The runs it made: those a resumed search took from its journal were counted where made.
   if (const auto steps = range.find("steps"); steps != range.end() && steps->is_array()) {
@@ -161,11 +161,10 @@ RecordedRange ReadRecordedRange(const std::string& path) {
     if (listed) r.runs = made;
   }
   if (const auto p = range.find("precision"); p != range.end())
-    r.max_bits = static_cast<int>(in.Count(*p, "max_bits", "range.precision.max_bits"));
+    r.max_bits = static_cast<int>(in.Count(*p, "range.precision.max_bits"));
   if (range.contains("control_failures"))
-    r.control_failures = in.Count(range, "control_failures", "range.control_failures");
-  if (range.contains("proved_falls"))
-    r.proved_falls = in.Count(range, "proved_falls", "range.proved_falls");
+    r.control_failures = in.Count(range, "range.control_failures");
+  if (range.contains("proved_falls")) r.proved_falls = in.Count(range, "range.proved_falls");
   return r;
 }
 
@@ -241,7 +240,7 @@ ReportTable RecordedLaddersTable(const std::vector<RecordedLadder>& ladders,
                                  const std::string& source) {
   ReportTable t;
   t.id = "recorded-ranges";
-  t.title = "Range ladders too long to re-run here (recorded)";
+  t.title = kRecordedLaddersTitle;
   std::vector<std::string> summaries;
   for (const RecordedLadder& l : ladders)
     summaries.push_back(

@@ -79,6 +79,10 @@ struct RecordedLadder {
 /// has fail.
 std::vector<RecordedLadder> GroupRecordedLadders(const std::vector<RecordedRange>& ranges);
 
+/// RecordedLaddersTable's title, which the claims' verdicts name.
+inline constexpr const char* kRecordedLaddersTitle =
+    "Range ladders too long to re-run here (recorded)";
+
 /// The report's section of recorded ladders: one row per rung, its note saying they are recorded
 /// and not re-run. @p source names where they were read from.
 ReportTable RecordedLaddersTable(const std::vector<RecordedLadder>& ladders,
