@@ -8,8 +8,8 @@
 # sanitizers cannot see (inside a live allocation) still aborts. -O2, not -O1: Eigen leans on
 # inlining, and the suite is the stage's larger cost (BENCHMARKS.md section 7).
 # -gline-tables-only is all a report's stack trace needs. Without MPI: Open MPI's own
-# allocations at exit would be LeakSanitizer reports. Without the Python module: the ASan runtime cannot be loaded late, by
-# python dlopening it.
+# allocations at exit would be LeakSanitizer reports. Without the Python module: the ASan
+# runtime cannot be loaded late, by python dlopening it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # clang, and libFuzzer with the sanitizer runtimes (libclang-rt-14-dev), are needed here only.

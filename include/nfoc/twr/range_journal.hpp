@@ -1,7 +1,7 @@
 #pragma once
 // A range search's journal: one JSON line per run as it ends, so that a search stopped before its
-// end (a session's time limit, a restart) resumes without repeating its runs. Through the 48 V
-// windup a single run at a fine step takes an hour, a search several.
+// end (a session's time limit, a restart) resumes without repeating its runs: through the 48 V
+// windup a search at a fine step outlasts a session (BENCHMARKS.md section 4).
 //
 // Each line holds the search it belongs to (@p search: whatever identifies the runs' settings,
 // compared as a whole), the step dt [s], and the run: pitch_deg, stable, verdict and its numerics

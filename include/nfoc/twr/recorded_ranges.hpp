@@ -1,9 +1,9 @@
 #pragma once
-// Range searches too long for `nfoc reproduce` (through the 48 V windup a rung takes hours on two
-// cores), run once with `nfoc range --json` and kept in the repository (results/ranges/) with
-// how they were run, so that the report can show the step ladders beside the claims it measures
-// within its budget. Nothing here re-runs them: the report says they are recorded, with the
-// command, commit and machine of each, and its own numbers stay its own.
+// Range searches too long for `nfoc reproduce`'s budget (a fine rung through the 48 V windup,
+// BENCHMARKS.md section 4), run once with `nfoc range --json` and kept in the repository
+// (results/ranges/) with how they were run, so that the report can show the step ladders beside the
+// claims it measures within its budget. Nothing here re-runs them: the report says they are
+// recorded, with the command, commit and machine of each, and its own numbers stay its own.
 //
 // One file per rung:
 //   {
