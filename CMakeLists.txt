@@ -181,6 +181,17 @@ if(NFOC_BUILD_APPS)
   set(NFOC_MPI_SHIM ${CMAKE_CURRENT_SOURCE_DIR}/apps/nfoc/mpi_shim.cpp)
   list(REMOVE_ITEM NFOC_CLI_SOURCES ${NFOC_MPI_SHIM})
   set_property(TARGET nfoc_cli PROPERTY SOURCES ${NFOC_CLI_SOURCES})
+  # The commit nfoc is built from (`nfoc --version`, `nfoc range --json`), so a result kept for
+  # hours names the binary that made it. Rewritten at every build, replaced only when it changes.
+  set(NFOC_BUILD_COMMIT_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/build_commit.cpp)
+  add_custom_target(nfoc_build_commit
+                    COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}
+                            -DOUT=${NFOC_BUILD_COMMIT_CPP} -P
+                            ${CMAKE_CURRENT_SOURCE_DIR}/cmake/build_commit.cmake
+                    BYPRODUCTS ${NFOC_BUILD_COMMIT_CPP} VERBATIM)
+  target_sources(nfoc_cli PRIVATE ${NFOC_BUILD_COMMIT_CPP})
+  target_include_directories(nfoc_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/apps/nfoc)
+  add_dependencies(nfoc_cli nfoc_build_commit)
   if(NFOC_WITH_MPI)
     include(CheckLanguage)
     check_language(C)

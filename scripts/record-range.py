@@ -4,10 +4,10 @@
 Usage: scripts/record-range.py [--commit C] CLAIM OUT.json -- nfoc range ... --json [--progress]
 
 Writes OUT.json in the format of include/nfoc/twr/recorded_ranges.hpp: the claim id, the command
-as run, the commit its nfoc was built from (--commit; by default this working tree's HEAD, with
-"+dirty" when it has changes, which is right only for a binary built from the tree as it is when
-the run starts: copy a binary aside for a long run and say its commit), the machine (cores,
-memory, load when it started), the wall time, the range's JSON unchanged and its --progress lines.
+as run, the commit its nfoc was built from (as the range's JSON states it, `build.commit`; for a
+binary too old to say, --commit C, or else this working tree's HEAD with "+dirty" when it has
+changes), the machine (cores, memory, load when it started), the wall time, the range's JSON
+unchanged and its --progress lines.
 The run's stderr is also passed through as it comes, so a search of hours can be watched.
 """
 import json
@@ -52,8 +52,7 @@ def main(argv):
     claim, out, cmd = argv[0], argv[1], argv[3:]
     if "--json" not in cmd:
         sys.exit("record-range: the command must print JSON (--json)")
-    record = {"claim": claim, "command": shlex.join(["nfoc"] + cmd[1:]), "commit": built or commit(),
-              "machine": machine()}
+    record = {"claim": claim, "command": shlex.join(["nfoc"] + cmd[1:]), "machine": machine()}
     start = time.monotonic()
     # stdout to a file: a pipe read only after stderr closes could fill and stall the run.
     with tempfile.TemporaryFile("w+") as result:
@@ -71,6 +70,13 @@ def main(argv):
         sys.exit(f"record-range: the command exited with {proc.returncode}; nothing written")
     record["wall_s"] = round(time.monotonic() - start, 3)
     record["range"] = json.loads(stdout)
+    stated = record["range"].get("build", {}).get("commit")
+    if stated == "unknown":  # built outside a git checkout
+        stated = None
+    if stated and built and stated != built:
+        sys.exit(f"record-range: --commit {built}, but the binary says it was built from {stated};"
+                 " nothing written")
+    record["commit"] = stated or built or commit()
     record["progress"] = progress
     with open(out, "w") as f:
         json.dump(record, f, indent=1, sort_keys=True)

@@ -81,10 +81,28 @@ TEST_F(Cli, HelpOnEverySubcommandExitsZero) {
 // ---------------------------------------------------------------------------------------------
 // gains: the paper's numbers through the command line.
 
-TEST_F(Cli, VersionIsThePackagesVersion) {
+// The package's version and the commit the binary was built from: a commit of this repository
+// (not necessarily its HEAD, which may have moved since the build), "+dirty" when the build had
+// uncommitted changes, "unknown" only outside a git checkout.
+TEST_F(Cli, VersionIsThePackagesVersionAndTheCommitItWasBuiltFrom) {
   const Result r = Run({"--version"});
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(r.out, std::string("nfoc ") + nfoc::kVersion + "\n");
+  const std::string head = std::string("nfoc ") + nfoc::kVersion + " (commit ", tail = ")\n";
+  ASSERT_EQ(r.out.rfind(head, 0), 0u) << r.out;
+  ASSERT_GT(r.out.size(), head.size() + tail.size()) << r.out;
+  ASSERT_EQ(r.out.substr(r.out.size() - tail.size()), tail) << r.out;
+  std::string commit = r.out.substr(head.size(), r.out.size() - head.size() - tail.size());
+  const std::string git = "git -C " + nfoc::testing_cli::ShellQuote(NFOC_SOURCE_DIR);
+  if (commit == "unknown") {
+    EXPECT_NE(std::system((git + " rev-parse HEAD >/dev/null 2>&1").c_str()), 0)
+        << "the source tree is a git checkout, but the binary does not know its commit";
+    return;
+  }
+  if (commit.size() > 6 && commit.ends_with("+dirty")) commit.resize(commit.size() - 6);
+  ASSERT_GE(commit.size(), 7u) << r.out;
+  EXPECT_EQ(commit.find_first_not_of("0123456789abcdef"), std::string::npos) << r.out;
+  EXPECT_EQ(std::system((git + " cat-file -e " + commit + "^{commit} 2>/dev/null").c_str()), 0)
+      << commit << " is not a commit of " << NFOC_SOURCE_DIR;
 }
 
 TEST_F(Cli, GainsLocJsonIsThePapersKl) {

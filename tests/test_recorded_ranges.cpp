@@ -239,15 +239,30 @@ TEST_F(RecordedFiles, TheRecorderWritesWhatTheReaderReads) {
   EXPECT_EQ(r.hold, "control");
   EXPECT_EQ(r.resolution_deg, 2.5);
   EXPECT_EQ(static_cast<long>(r.progress.size()), r.runs);  // one --progress line per run
-  // The commit the binary was built from, when it is not the tree's.
+  // The commit is the one the binary says it was built from, and a --commit that contradicts it
+  // writes nothing.
+  const testing_cli::CliResult version = testing_cli::RunCli(dir_, {"--version"});
+  const std::string::size_type at = version.out.find("(commit ");
+  ASSERT_NE(at, std::string::npos) << version.out;
+  const std::string built = version.out.substr(at + 8, version.out.find(')', at) - at - 8);
+  const json recorded = nlohmann::json::parse(testing_cli::ReadAll(out));
+  EXPECT_EQ(recorded["range"]["build"]["commit"], built);
+  if (built != "unknown") {
+    EXPECT_EQ(r.commit, built);
+  }
   const fs::path stated = dir_ / "stated.json";
   std::string with_commit = cmd;
   with_commit.replace(with_commit.find(" range-loc "), 11, " --commit deadbee range-loc ");
   with_commit.replace(with_commit.find(testing_cli::ShellQuote(out.string())),
                       testing_cli::ShellQuote(out.string()).size(),
                       testing_cli::ShellQuote(stated.string()));
-  ASSERT_EQ(std::system(with_commit.c_str()), 0) << with_commit;
-  EXPECT_EQ(ReadRecordedRange(stated.string()).commit, "deadbee");
+  if (built == "unknown") {  // a binary that cannot say: --commit is what the record keeps
+    ASSERT_EQ(std::system(with_commit.c_str()), 0) << with_commit;
+    EXPECT_EQ(ReadRecordedRange(stated.string()).commit, "deadbee");
+  } else {
+    EXPECT_NE(std::system(with_commit.c_str()), 0) << with_commit;
+    EXPECT_FALSE(fs::exists(stated));
+  }
   // A command that fails writes nothing.
   const fs::path bad = dir_ / "bad.json";
   const std::string failing =

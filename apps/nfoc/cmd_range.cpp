@@ -9,6 +9,7 @@
 
 #include <fmt/format.h>
 
+#include "build_commit.hpp"
 #include "commands.hpp"
 #include "common.hpp"
 #include "nfoc/error.hpp"
@@ -186,7 +187,8 @@ Command AddRange(CLI::App& app) {
     });
     const RangeAtStep& fin = r.final_step();
     if (o->json) {
-      const nlohmann::json j = RangeLadderJson(r, scenario, run, search);
+      nlohmann::json j = RangeLadderJson(r, scenario, run, search);
+      j["build"] = {{"version", kVersion}, {"commit", BuildCommit()}};
       std::cout << j.dump(2) << "\n";
     } else {
       std::cout << fmt::format("{}{}; criterion: {}\n", scenario.Describe(),

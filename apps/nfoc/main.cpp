@@ -7,6 +7,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "build_commit.hpp"
 #include "commands.hpp"
 #include "common.hpp"
 #include "nfoc/error.hpp"
@@ -34,7 +35,8 @@ std::string ParseErrorMessage(const CLI::App& app, const CLI::ParseError& e, int
 int main(int argc, char** argv) {
   using namespace nfoc::cli;
   CLI::App app{"nfoc: nonlinear freezing optimal control (SDRE) of a two-wheel robot"};
-  app.set_version_flag("--version", std::string("nfoc ") + nfoc::kVersion);
+  app.set_version_flag("--version",
+                       std::string("nfoc ") + nfoc::kVersion + " (commit " + BuildCommit() + ")");
   app.require_subcommand(1);
   std::vector<std::pair<CLI::App*, Command>> commands;
   auto add = [&](Command c) {

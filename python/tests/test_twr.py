@@ -155,18 +155,26 @@ def _cli_json(*args):
     return json.loads(out.stdout)
 
 
+def _cli_range_json(*args):
+    # The CLI adds the executable's own version and commit ("build"), which the module's result,
+    # from the library, does not carry; the rest is the same library JSON.
+    out = _cli_json("range", *args)
+    assert set(out.pop("build")) == {"version", "commit"}
+    return out
+
+
 def test_sweeps_give_the_clis_json_exactly():
     # The same library JSON behind both, so equal dicts (floats compared exactly: the same
     # runs on the same binary code; the results do not depend on the thread count).
     sat = twr.Scenario("nfoc", saturation="ev3")
     py = twr.range(sat, lo=0.0, hi=10.0, scan_step=5.0, resolution=5.0, dt=2e-3, duration=1.0)
-    assert py == _cli_json("range", "--controller", "nfoc", "--saturation", "ev3", "--lo", "0",
-                           "--hi", "10", "--scan-step", "5", "--resolution", "5", "--dt", "2e-3",
-                           "--duration", "1")
+    assert py == _cli_range_json("--controller", "nfoc", "--saturation", "ev3", "--lo", "0",
+                                 "--hi", "10", "--scan-step", "5", "--resolution", "5", "--dt",
+                                 "2e-3", "--duration", "1")
     # dt=None: the CLI's default, the search repeated at halved steps until it converges.
     py = twr.range(twr.Scenario("loc"), dt=None)
     assert len(py["steps"]) > 1
-    assert py == _cli_json("range", "--controller", "loc")
+    assert py == _cli_range_json("--controller", "loc")
     py = twr.montecarlo(twr.Scenario("loc", saturation="ev3"), pitch_deg=20.0, runs=8,
                         search=False, duration=3.0)
     assert "peak_abs_x6" in py
