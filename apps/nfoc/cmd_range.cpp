@@ -15,6 +15,7 @@
 #include "nfoc/error.hpp"
 #include "nfoc/twr/range.hpp"
 #include "nfoc/twr/range_journal.hpp"
+#include "nfoc/twr/recorded_ranges.hpp"
 #include "nfoc/twr/sweep_json.hpp"
 #include "nfoc/version.hpp"
 #include "scenario_options.hpp"
@@ -191,11 +192,13 @@ Command AddRange(CLI::App& app) {
       j["build"] = {{"version", kVersion}, {"commit", BuildCommit()}};
       std::cout << j.dump(2) << "\n";
     } else {
-      std::cout << fmt::format("{}{}; criterion: {}\n", scenario.Describe(),
-                               run.sim.hold == ControlHold::kExtendedRate
-                                   ? "; x6's input held as a rate (--hold rate)"
-                                   : "",
-                               run.criterion.Describe());
+      std::cout << fmt::format(
+          "{}{}; criterion: {}\n", scenario.Describe(),
+          run.sim.hold == ControlHold::kControl
+              ? ""
+              : fmt::format("; {} (--hold {})", HoldText(ToString(run.sim.hold)),
+                            ToString(run.sim.hold)),
+          run.criterion.Describe());
       for (const auto& s : r.steps)
         std::cout << fmt::format(
             "  dt = {:<9g} last stable {:>8} deg, first unstable {:>8} deg ({} runs)\n", s.dt,

@@ -19,17 +19,19 @@ void RequirePositiveFlag(const std::string& flag, double value) {
 
 void AddHoldOption(CLI::App& app, std::string& hold) {
   app.add_option("--hold", hold,
-                 "what each RK4 step holds: control (the paper's procedure) or rate (past the "
+                 "what each RK4 step holds: control (the paper's procedure), rate (past the "
                  "voltage limit, x6's input w as a rate of x6: the same dt -> 0 limit at a "
-                 "coarser step, BENCHMARKS.md section 4)")
+                 "coarser step, BENCHMARKS.md section 4) or stage (nothing: the law at every "
+                 "RK4 stage, the continuous closed loop to fourth order, four updates a step)")
       ->capture_default_str();
 }
 
 void ApplyHold(const std::string& hold, SimulationOptions& sim) {
   sim.hold = ParseControlHold(hold, "--hold");
-  if (sim.hold == ControlHold::kExtendedRate &&
+  if (sim.hold != ControlHold::kControl &&
       (sim.integrator != Integrator::kRk4 || sim.control_period != 0.0))
-    throw InputError("--hold", "rate needs --integrator rk4 and no --period");
+    throw InputError("--hold",
+                     std::string(ToString(sim.hold)) + " needs --integrator rk4 and no --period");
 }
 
 const CLI::Validator& RealNumber() {

@@ -32,12 +32,15 @@ const char* ToString(ControlHold hold) {
       return "control";
     case ControlHold::kExtendedRate:
       return "rate";
+    case ControlHold::kStage:
+      return "stage";
   }
   return "unknown";
 }
 
 ControlHold ParseControlHold(std::string_view name, std::string_view field) {
-  return internal::ParseName(name, field, {ControlHold::kControl, ControlHold::kExtendedRate});
+  return internal::ParseName(
+      name, field, {ControlHold::kControl, ControlHold::kExtendedRate, ControlHold::kStage});
 }
 
 const char* ToString(Record record) {
@@ -103,9 +106,9 @@ bool SimulationOptions::IsValid(std::string* why) const {
     if (!(control_period >= 0.0) || std::isinf(control_period))
       return FieldError{"control_period",
                         fmt::format("must be finite and >= 0 (0: none), got {}", control_period)};
-    if (hold == ControlHold::kExtendedRate &&
-        (integrator != Integrator::kRk4 || control_period != 0.0))
-      return FieldError{"hold", "rate needs the rk4 integrator without a control period"};
+    if (hold != ControlHold::kControl && (integrator != Integrator::kRk4 || control_period != 0.0))
+      return FieldError{"hold", fmt::format("{} needs the rk4 integrator without a control period",
+                                            ToString(hold))};
     if (control_period == 0.0) {
       if (compute_delay) return FieldError{"compute_delay", "needs a control_period > 0"};
       return {};
@@ -570,6 +573,7 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
         options.hold == ControlHold::kExtendedRate && ext >= 0 ? plant.extended_state_input() : -1;
     const double ext_scale = plant.extended_state_scale();
     Eigen::VectorXd u_stage(m);
+    const bool every_stage = options.hold == ControlHold::kStage;
     int e = 0;  // the scaled coordinates' exponent (0: unscaled)
     auto compute = [&] {
       return e == 0 ? controller.Compute(x, u) : controller.ComputeScaled(x, e, u);
@@ -590,7 +594,39 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
         return r;
       }
       rec.Sample(k, x, u, e);
-      if (rate_input >= 0 && PastExtendedScale(x(ext), e, ext_scale)) {
+      if (every_stage) {
+        // ControlHold::kStage: stage 1 is x itself (u above); stages 2-4 compute their own.
+        bool formed = true, finite = true;
+        Rk4StepWith(
+            [&](const Eigen::VectorXd& y, Eigen::VectorXd& dy) {
+              const Eigen::VectorXd* uy = &u;
+              if (&y != &x) {
+                if (formed && finite) {
+                  formed = e == 0 ? controller.Compute(y, u_stage)
+                                  : controller.ComputeScaled(y, e, u_stage);
+                  finite = u_stage.allFinite();
+                  ++r.control_updates;
+                }
+                uy = &u_stage;
+              }
+              if (e == 0)
+                plant.Dynamics(y, *uy, dy);
+              else
+                plant.DynamicsScaled(y, e, *uy, dy);
+            },
+            h, x, k1, k2, k3, k4, xs);
+        if (!formed ||
+            !finite) {  // the run ends at the step's start (sample k), as in a failed update
+          if (!formed) {
+            ControlFailed(controller, r);
+          } else {
+            r.status = RunStatus::kNonFinite;
+            r.reason = "the control became non-finite";
+          }
+          rec.Finish(k);
+          return r;
+        }
+      } else if (rate_input >= 0 && PastExtendedScale(x(ext), e, ext_scale)) {
         const double from = x(ext);
         // ControlHold::kExtendedRate: u_j(t) = u_j(t_k) x_i(t) / x_i(t_k) at each stage (the
         // ratio is the same in scaled coordinates, where the exponent is fixed over the step).

@@ -101,7 +101,9 @@ void Merge(RecordedRange& into, const RecordedRange& r) {
 }  // namespace
 
 std::string HoldText(const std::string& hold) {
-  return hold == "rate" ? "x6's input held as a rate" : "the control held per step";
+  if (hold == "rate") return "x6's input held as a rate";
+  if (hold == "stage") return "the law at every RK4 stage";
+  return "the control held per step";
 }
 
 RecordedRange ReadRecordedRange(const std::string& path) {
@@ -135,8 +137,8 @@ RecordedRange ReadRecordedRange(const std::string& path) {
   if (!range.is_object()) in.Fail("range", "must be `nfoc range --json`'s object");
   r.scenario = in.String(range, "range.scenario");
   r.hold = in.String(range, "range.hold");
-  if (r.hold != "control" && r.hold != "rate")
-    in.Fail("range.hold", fmt::format("must be control or rate, got '{}'", r.hold));
+  if (r.hold != "control" && r.hold != "rate" && r.hold != "stage")
+    in.Fail("range.hold", fmt::format("must be control, rate or stage, got '{}'", r.hold));
   r.dt = in.Positive(range, "range.dt");
   r.resolution_deg = in.Positive(range, "range.resolution_deg");
   r.last_stable_deg = in.Angle(range, "range.last_stable_deg");

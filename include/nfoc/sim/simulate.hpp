@@ -38,9 +38,15 @@ enum class ControlHold {
   /// exp(-a t) where the held w moves it by a dt a step: the same dt -> 0 limit, reached at a
   /// step some 16 times coarser (BENCHMARKS.md section 4). Not a digital controller's hold.
   kExtendedRate,
+  /// The law evaluated again at every RK4 stage, from that stage's state: classical RK4 on the
+  /// continuous closed loop x' = f(x, u(x)), the dt -> 0 limit of the other two, reached at
+  /// fourth order where they reach it at first, for four control updates a step instead of one.
+  /// kAdaptive's closed loop at a fixed step, which the range extension's scaled coordinates
+  /// can follow. Not a digital controller's hold either.
+  kStage,
 };
 const char* ToString(ControlHold hold);
-/// Inverts ToString ("control", "rate"). @throws InputError(field) for any other name.
+/// Inverts ToString ("control", "rate", "stage"). @throws InputError(field) for any other name.
 ControlHold ParseControlHold(std::string_view name, std::string_view field = "hold");
 
 enum class RunStatus {
@@ -79,8 +85,8 @@ struct SimulationOptions {
   double dt = 1e-3;
   double duration = 10.0;  ///< [s]
   Integrator integrator = Integrator::kRk4;
-  /// kRk4 without a control period only (kExtendedRate otherwise fails Validate(); on a plant
-  /// without an extended-state input it is kControl).
+  /// kExtendedRate and kStage need kRk4 without a control period (Validate()); on a plant
+  /// without an extended-state input kExtendedRate is kControl.
   ControlHold hold = ControlHold::kControl;
   double relative_tolerance = 1e-8;   ///< adaptive only
   double absolute_tolerance = 1e-10;  ///< adaptive only

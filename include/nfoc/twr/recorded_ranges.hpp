@@ -45,7 +45,8 @@ struct RecordedRange {
   int searches = 1;  ///< files merged into this rung (command is the first one's)
 };
 
-/// "x6's input held as a rate" for "rate", "the control held per step" (the paper's) otherwise.
+/// "x6's input held as a rate" for "rate", "the law at every RK4 stage" for "stage", "the
+/// control held per step" (the paper's) otherwise.
 std::string HoldText(const std::string& hold);
 
 /// Reads one recorded rung. @throws InputError("<file>: <field>", what) for a file that cannot be
