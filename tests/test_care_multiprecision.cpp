@@ -354,6 +354,27 @@ TEST(SaturatedNfoc, ARateHeldWindupConvergesAtACoarserStep) {
   EXPECT_FALSE(rc.numerics().max_x6_step) << "the held step's measure does not apply";
 }
 
+// The law at every RK4 stage (ControlHold::kStage) follows the continuous closed loop to fourth
+// order: measured, the peak's log10 76.4217 and 76.4314 at 2.5e-4 and 1.25e-4 s (0.0097 apart,
+// and 76.4316 and 76.4314 at 6.25e-5 and 3.125e-5 s), where the rate hold's are 0.32 apart.
+// Bounds: under 0.05 decades apart, under a tenth of the rate hold's gap, and four certified
+// updates a step.
+TEST(SaturatedNfoc, TheLawAtEveryStageConvergesAtTheCoarsestStep) {
+  const auto peak = [](const TwrRunResult& r) { return r.metrics.peak_abs_x6->Log10Abs(); };
+  const TwrRunResult sc = Saturated60(PrecisionOptions{}, 2.5e-4, 0.5, ControlHold::kStage);
+  const TwrRunResult sf = Saturated60(PrecisionOptions{}, 1.25e-4, 0.5, ControlHold::kStage);
+  const TwrRunResult rc = Saturated60(PrecisionOptions{}, 2.5e-4, 0.5, ControlHold::kExtendedRate);
+  const TwrRunResult rf = Saturated60(PrecisionOptions{}, 1.25e-4, 0.5, ControlHold::kExtendedRate);
+  ASSERT_EQ(sc.sim.status, RunStatus::kCompleted) << sc.sim.reason;  // 0.5 s: not yet settled
+  ASSERT_EQ(sf.sim.status, RunStatus::kCompleted) << sf.sim.reason;
+  ASSERT_TRUE(sc.metrics.peak_abs_x6 && sf.metrics.peak_abs_x6);
+  EXPECT_GT(peak(sc), 70.0) << "the run should pass through the windup";
+  EXPECT_LT(std::abs(peak(sc) - peak(sf)), 0.05);
+  EXPECT_LT(std::abs(peak(sc) - peak(sf)), 0.1 * std::abs(peak(rc) - peak(rf)));
+  EXPECT_EQ(sc.sim.control_updates, 4 * 2000);
+  EXPECT_EQ(sc.numerics().control_failures, 0);
+}
+
 TEST(SaturatedNfoc, FollowsTheWindupAndComesOutStableAtTwoPrecisions) {
   const TwrRunResult low = Saturated60(PrecisionOptions{});
   ASSERT_TRUE(low.stable) << low.verdict;

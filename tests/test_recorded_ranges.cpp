@@ -1,6 +1,7 @@
 // The recorded range ladders (results/ranges/, nfoc/twr/recorded_ranges.hpp): the repository's
 // files read and still describe the scenarios the report's claims run; the ladder's convergence
 // rule is FindStabilisationLimitOverSteps'; malformed files are refused naming the file and field.
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -164,10 +165,19 @@ TEST_F(RecordedFiles, OtherHoldsAndClaimsAreOtherLadders) {
   b["range"]["hold"] = "control";
   json c = Rung(1.25e-4, 63.9, 64.0);
   c["claim"] = "range-nfoc-48-uncertain";
+  json d = Rung(2.5e-4, 66.6, 66.7);
+  d["range"]["hold"] = "stage";
   Write("a.json", Rung(1.25e-4, 67.3, 67.4));
   Write("b.json", b);
   Write("c.json", c);
-  EXPECT_EQ(GroupRecordedLadders(ReadRecordedRanges(dir_.string())).size(), 3u);
+  Write("d.json", d);
+  const std::vector<RecordedLadder> ladders =
+      GroupRecordedLadders(ReadRecordedRanges(dir_.string()));
+  ASSERT_EQ(ladders.size(), 4u);
+  EXPECT_EQ(std::count_if(ladders.begin(), ladders.end(),
+                          [](const RecordedLadder& l) { return l.hold == "stage"; }),
+            1);
+  EXPECT_EQ(HoldText("stage"), "the law at every RK4 stage");
 }
 
 TEST_F(RecordedFiles, MalformedFilesNameTheFileAndTheField) {

@@ -59,15 +59,17 @@ struct DoubleIntegrator {
   Eigen::Vector2d Exact(double t) const { return ((A - B * K) * t).exp() * x0; }
 };
 
-double Rk4Error(double dt) {
+double Rk4Error(double dt, ControlHold hold = ControlHold::kControl) {
   DoubleIntegrator d;
   LinearPlant plant(d.A, d.B);
   LinearController c(d.K, CareSummary{});
   SimulationOptions o;
   o.dt = dt;
   o.duration = 2.0;
+  o.hold = hold;
   const SimulationResult r = Simulate(plant, c, d.x0, o);
   EXPECT_EQ(r.status, RunStatus::kCompleted);
+  EXPECT_EQ(r.control_updates, (hold == ControlHold::kStage ? 4 : 1) * std::lround(2.0 / dt));
   return (r.trajectory.x.col(r.trajectory.size() - 1) - d.Exact(2.0)).norm();
 }
 
@@ -78,6 +80,36 @@ TEST(Rk4, HeldControlMakesTheClosedLoopFirstOrderInDt) {
   const double order1 = std::log2(e1 / e2), order2 = std::log2(e2 / e3);
   EXPECT_NEAR(order1, 1.0, 0.15);
   EXPECT_NEAR(order2, 1.0, 0.15);
+}
+
+TEST(Rk4, TheLawAtEveryStageMakesTheClosedLoopFourthOrderInDt) {
+  // ControlHold::kStage: RK4 on x' = (A - BK) x itself, so RK4's own order, a ratio of 16 per
+  // halving (4.01 and 4.006 here; 0.1 either way leaves room for the dt^5 term and rounding,
+  // which is near 1e-13 of these 1e-9 to 1e-12 errors), and at the coarsest step already some
+  // 3e-7 of the held control's error (asserted below 1e-5).
+  const double e1 = Rk4Error(0.02, ControlHold::kStage), e2 = Rk4Error(0.01, ControlHold::kStage),
+               e3 = Rk4Error(0.005, ControlHold::kStage);
+  EXPECT_NEAR(std::log2(e1 / e2), 4.0, 0.1);
+  EXPECT_NEAR(std::log2(e2 / e3), 4.0, 0.1);
+  EXPECT_LT(e1, 1e-5 * Rk4Error(0.02));
+}
+
+TEST(Simulate, AStageWhoseLawFailsStopsTheRunAtItsStep) {
+  // Five good updates: the first step's four and the second step's first; the second stage of
+  // step 2 fails, so the run stops at t_1 = 0.01 s, the state there kept and nothing after it.
+  DoubleIntegrator d;
+  LinearPlant plant(d.A, d.B);
+  FailingController c(5);
+  SimulationOptions o;
+  o.dt = 0.01;
+  o.duration = 1.0;
+  o.hold = ControlHold::kStage;
+  const SimulationResult r = Simulate(plant, c, d.x0, o);
+  EXPECT_EQ(r.status, RunStatus::kControlFailed);
+  EXPECT_NE(r.reason.find("provoked"), std::string::npos) << r.reason;
+  EXPECT_EQ(r.trajectory.size(), 2);
+  EXPECT_NEAR(r.stop_time, 0.01, 1e-12);
+  EXPECT_TRUE(r.trajectory.x.allFinite());
 }
 
 TEST(Rk4, ExactForAnOpenLoopLinearSystemToFourthOrder) {
@@ -162,6 +194,16 @@ TEST(Simulate, RejectsBadOptionsByField) {
   o = SimulationOptions{};
   o.duration = std::nan("");
   EXPECT_THROW(Simulate(plant, c, d.x0, o), InputError);
+  for (ControlHold hold : {ControlHold::kExtendedRate, ControlHold::kStage}) {
+    o = SimulationOptions{};
+    o.hold = hold;
+    o.integrator = Integrator::kAdaptive;  // it evaluates the law at every stage already
+    std::string why;
+    EXPECT_FALSE(o.IsValid(&why));
+    EXPECT_EQ(why.rfind(std::string("hold: ") + ToString(hold) + " needs the rk4", 0), 0u) << why;
+  }
+  EXPECT_EQ(ParseControlHold("stage"), ControlHold::kStage);
+  EXPECT_THROW(ParseControlHold("stages"), InputError);
 }
 
 class TwrRuns : public ::testing::Test {

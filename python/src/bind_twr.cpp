@@ -290,8 +290,9 @@ stable, verdict and metrics; a run the controller stopped under a voltage limit 
 metrics["fall_certificate"] (falls, by_s, steps, why: nfoc::CertifyFall from where it stopped),
 and an augmented plant metrics["max_x6_step"] and ["x6_step_reversals"] (the largest relative
 change of x6 over one step past the voltage limit, and the steps that reversed it: above 0.1
-the step does not resolve the windup). hold: "control" (the paper's) or "rate" (x6's input held
-as a rate of x6 past the limit, rk4 only), as `--hold`.)doc");
+the step does not resolve the windup). hold: "control" (the paper's), "rate" (x6's input held
+as a rate of x6 past the limit) or "stage" (the law at every RK4 stage: the continuous loop to
+fourth order, four updates a step), rk4 only, as `--hold`.)doc");
 
   m.def(
       "range",
