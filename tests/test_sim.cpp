@@ -94,24 +94,6 @@ TEST(Rk4, TheLawAtEveryStageMakesTheClosedLoopFourthOrderInDt) {
   EXPECT_LT(e1, 1e-5 * Rk4Error(0.02));
 }
 
-TEST(Simulate, AStageWhoseLawFailsStopsTheRunAtItsStep) {
-  // Five good updates: the first step's four and the second step's first; the second stage of
-  // step 2 fails, so the run stops at t_1 = 0.01 s, the state there kept and nothing after it.
-  DoubleIntegrator d;
-  LinearPlant plant(d.A, d.B);
-  FailingController c(5);
-  SimulationOptions o;
-  o.dt = 0.01;
-  o.duration = 1.0;
-  o.hold = ControlHold::kStage;
-  const SimulationResult r = Simulate(plant, c, d.x0, o);
-  EXPECT_EQ(r.status, RunStatus::kControlFailed);
-  EXPECT_NE(r.reason.find("provoked"), std::string::npos) << r.reason;
-  EXPECT_EQ(r.trajectory.size(), 2);
-  EXPECT_NEAR(r.stop_time, 0.01, 1e-12);
-  EXPECT_TRUE(r.trajectory.x.allFinite());
-}
-
 TEST(Rk4, ExactForAnOpenLoopLinearSystemToFourthOrder) {
   // With K = 0 nothing is held, and RK4's own order shows: error ratio 16 per halving.
   DoubleIntegrator d;
@@ -149,17 +131,25 @@ TEST(Adaptive, ContinuousClosedLoopMatchesTheMatrixExponential) {
 }
 
 TEST(Simulate, ControllerFailureStopsTheRunWithItsCause) {
-  DoubleIntegrator d;
-  LinearPlant plant(d.A, d.B);
-  FailingController c(5);
-  SimulationOptions o;
-  o.dt = 0.01;
-  o.duration = 1.0;
-  const SimulationResult r = Simulate(plant, c, d.x0, o);
-  EXPECT_EQ(r.status, RunStatus::kControlFailed);
-  EXPECT_NE(r.reason.find("provoked"), std::string::npos) << r.reason;
-  EXPECT_EQ(r.trajectory.size(), 6);
-  EXPECT_NEAR(r.stop_time, 0.05, 1e-12);
+  // Five good updates. Held control: steps 0-4 run, the sixth update fails at t_5. The law at
+  // every stage: the first step's four updates and the second step's first, then its second
+  // stage fails, so the run stops at t_1, the state there kept and nothing after it.
+  for (const auto& [hold, samples] :
+       {std::pair{ControlHold::kControl, 6}, std::pair{ControlHold::kStage, 2}}) {
+    DoubleIntegrator d;
+    LinearPlant plant(d.A, d.B);
+    FailingController c(5);
+    SimulationOptions o;
+    o.dt = 0.01;
+    o.duration = 1.0;
+    o.hold = hold;
+    const SimulationResult r = Simulate(plant, c, d.x0, o);
+    EXPECT_EQ(r.status, RunStatus::kControlFailed) << ToString(hold);
+    EXPECT_NE(r.reason.find("provoked"), std::string::npos) << r.reason;
+    EXPECT_EQ(r.trajectory.size(), samples) << ToString(hold);
+    EXPECT_NEAR(r.stop_time, 0.01 * (samples - 1), 1e-12) << ToString(hold);
+    EXPECT_TRUE(r.trajectory.x.allFinite()) << ToString(hold);
+  }
 }
 
 TEST(Simulate, DivergenceStopsTheRun) {
