@@ -78,7 +78,9 @@ TEST(RecordedRanges, RepositoryFilesReadAndRunTheirClaimsScenarios) {
     for (const RecordedRange& r : l.rungs) {
       EXPECT_FALSE(r.command.empty()) << r.file;
       EXPECT_NE(r.command.find("--dt"), std::string::npos) << r.file << ": a rung is one step";
-      EXPECT_GE(r.runs, 1) << r.file;
+      // Every rung rests on a run: made by its search, or taken back from the journal of a
+      // search stopped before it could write its record (one --progress line a probe either way).
+      EXPECT_TRUE(r.runs >= 1 || !r.progress.empty()) << r.file;
     }
   }
 }

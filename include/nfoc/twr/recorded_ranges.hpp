@@ -32,7 +32,7 @@ struct RecordedRange {
   double wall_s = 0.0;
   std::vector<std::string> progress;
   std::string scenario;  ///< TwrScenario::Describe() of the run
-  std::string hold;      ///< "control" (the paper's) or "rate"
+  std::string hold;      ///< "control" (the paper's), "rate" or "stage"
   double dt = 0.0;       ///< the rung's step [s]
   double resolution_deg = 0.0;
   std::optional<double> last_stable_deg, first_unstable_deg;
