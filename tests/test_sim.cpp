@@ -149,6 +149,7 @@ TEST(Simulate, ControllerFailureStopsTheRunWithItsCause) {
     EXPECT_EQ(r.trajectory.size(), samples) << ToString(hold);
     EXPECT_NEAR(r.stop_time, 0.01 * (samples - 1), 1e-12) << ToString(hold);
     EXPECT_TRUE(r.trajectory.x.allFinite()) << ToString(hold);
+    EXPECT_EQ(r.control_updates, 5) << ToString(hold) << ": the updates that formed a control";
   }
 }
 

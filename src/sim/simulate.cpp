@@ -605,7 +605,7 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
                   formed = e == 0 ? controller.Compute(y, u_stage)
                                   : controller.ComputeScaled(y, e, u_stage);
                   finite = u_stage.allFinite();
-                  ++r.control_updates;
+                  if (formed) ++r.control_updates;
                 }
                 uy = &u_stage;
               }
@@ -615,8 +615,9 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
                 plant.DynamicsScaled(y, e, *uy, dy);
             },
             h, x, k1, k2, k3, k4, xs);
-        if (!formed ||
-            !finite) {  // the run ends at the step's start (sample k), as in a failed update
+        // A stage without a usable control ends the run at the step's start (sample k), as a
+        // failed update there would.
+        if (!formed || !finite) {
           if (!formed) {
             ControlFailed(controller, r);
           } else {
