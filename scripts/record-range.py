@@ -53,6 +53,7 @@ def main(argv):
     if "--json" not in cmd:
         sys.exit("record-range: the command must print JSON (--json)")
     record = {"claim": claim, "command": shlex.join(["nfoc"] + cmd[1:]), "machine": machine()}
+    head = commit()  # the tree as the run starts, for a binary that does not state its commit
     start = time.monotonic()
     # stdout to a file: a pipe read only after stderr closes could fill and stall the run.
     with tempfile.TemporaryFile("w+") as result:
@@ -76,7 +77,7 @@ def main(argv):
     if stated and built and stated != built:
         sys.exit(f"record-range: --commit {built}, but the binary says it was built from {stated};"
                  " nothing written")
-    record["commit"] = stated or built or commit()
+    record["commit"] = stated or built or head
     record["progress"] = progress
     with open(out, "w") as f:
         json.dump(record, f, indent=1, sort_keys=True)
