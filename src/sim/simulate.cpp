@@ -575,8 +575,16 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
     Eigen::VectorXd u_stage(m);
     const bool every_stage = options.hold == ControlHold::kStage;
     int e = 0;  // the scaled coordinates' exponent (0: unscaled)
-    auto compute = [&] {
-      return e == 0 ? controller.Compute(x, u) : controller.ComputeScaled(x, e, u);
+    // The law and the plant in the coordinates of the current exponent.
+    auto compute_at = [&](const Eigen::VectorXd& y, Eigen::VectorXd& out) {
+      return e == 0 ? controller.Compute(y, out) : controller.ComputeScaled(y, e, out);
+    };
+    auto compute = [&] { return compute_at(x, u); };
+    auto dynamics = [&](const Eigen::VectorXd& y, const Eigen::VectorXd& uy, Eigen::VectorXd& dy) {
+      if (e == 0)
+        plant.Dynamics(y, uy, dy);
+      else
+        plant.DynamicsScaled(y, e, uy, dy);
     };
     for (k = 0; k < steps; ++k) {
       if (!compute()) {
@@ -602,17 +610,13 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
               const Eigen::VectorXd* uy = &u;
               if (&y != &x) {
                 if (formed && finite) {
-                  formed = e == 0 ? controller.Compute(y, u_stage)
-                                  : controller.ComputeScaled(y, e, u_stage);
+                  formed = compute_at(y, u_stage);
                   finite = u_stage.allFinite();
                   if (formed) ++r.control_updates;
                 }
                 uy = &u_stage;
               }
-              if (e == 0)
-                plant.Dynamics(y, *uy, dy);
-              else
-                plant.DynamicsScaled(y, e, *uy, dy);
+              dynamics(y, *uy, dy);
             },
             h, x, k1, k2, k3, k4, xs);
         // A stage without a usable control ends the run at the step's start (sample k), as a
@@ -636,10 +640,7 @@ SimulationResult Simulate(const SdcPlant& plant, Controller& controller, const C
             [&](const Eigen::VectorXd& y, Eigen::VectorXd& dy) {
               u_stage = u;
               u_stage(rate_input) = u(rate_input) * (y(ext) / from);
-              if (e == 0)
-                plant.Dynamics(y, u_stage, dy);
-              else
-                plant.DynamicsScaled(y, e, u_stage, dy);
+              dynamics(y, u_stage, dy);
             },
             h, x, k1, k2, k3, k4, xs);
       } else if (e == 0) {
