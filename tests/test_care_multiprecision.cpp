@@ -12,9 +12,12 @@
 #include "nfoc/control/nfoc_controller.hpp"
 #include "nfoc/error.hpp"
 #include "nfoc/model/linear_plant.hpp"
+#include "nfoc/model/saturation.hpp"
 #include "nfoc/riccati/care.hpp"
 #include "nfoc/riccati/care_multiprecision.hpp"
 #include "nfoc/sim/run_numerics.hpp"
+#include "nfoc/twr/model.hpp"
+#include "nfoc/twr/parameters.hpp"
 #include "nfoc/twr/scenario.hpp"
 #include "nfoc/twr/sweep_json.hpp"
 
@@ -128,6 +131,55 @@ TEST(MultiprecisionCare, TooLittlePrecisionIsRefusedNotGuessed) {
   Eigen::VectorXd u(1);
   EXPECT_THROW(mp.ApplyGain(Eigen::VectorXd::Zero(2), u), InputError)
       << "no certified gain exists yet";
+}
+
+TEST(MultiprecisionCare, ShortOfPrecisionTheFullSolveCanBeLeftToTheNextPrecision) {
+  // The 48 V augmented robot at x6 = 1e70 (bench_multiprecision's update), from its solution at
+  // x6 / 1.1 scaled as NfocController scales it (by the x6 ratio but for x6's own row and
+  // column). P spans some 140 decades, so at 256 bits Newton reaches the residual tolerance but
+  // P > 0 cannot be shown; 512 bits certify. Left to the caller, the 256-bit solve returns at once
+  // as short of precision; otherwise it runs the sign function too, which fails there as well.
+  const TwrModel model(Ev3Spec().Resolve());
+  const SaturationAugmentedPlant plant(model, 48.0, Eigen::Vector2d(1.0, 1.0));
+  auto problem = [&](double x6, MatrixXd& A, MatrixXd& B, MatrixXd& Q) {
+    Eigen::VectorXd x(6);
+    x << 0.4, 40.0, 0.52, -8.0, 0.02, x6;
+    A.resize(6, 6);
+    B.resize(6, 1);
+    plant.Factorise(x, A, B);
+    Q = MatrixXd::Zero(6, 6);
+    Q.diagonal() << 20, 1, 1, 1, 5, AugmentedQ66(plant.saturation(), x6, 10.0, QcReading::kPrinted);
+  };
+  MatrixXd A0, B0, Q0, A1, B1, Q1;
+  problem(1e70 / 1.1, A0, B0, Q0);
+  problem(1e70, A1, B1, Q1);
+  const MatrixXd R = MatrixXd::Constant(1, 1, 1e-3);
+  Eigen::VectorXd d = Eigen::VectorXd::Constant(6, 1.1);
+  d(5) = 1.0;
+  for (bool full : {false, true}) {
+    MultiprecisionCareSolver mp(6, 1);
+    MultiprecisionCareOptions o;
+    o.bits = 1024;
+    ASSERT_TRUE(mp.Solve(A0, B0, Q0, R, o).IsUsable());
+    o.bits = 256;
+    o.full_solve_when_precision_short = full;
+    mp.SetStartScaling(d);
+    const MultiprecisionCareSummary s = mp.Solve(A1, B1, Q1, R, o);
+    EXPECT_FALSE(s.IsUsable()) << full;
+    EXPECT_TRUE(s.precision_short) << full << ": " << s.message;
+    if (full) {
+      EXPECT_GT(s.sign_iterations, 0) << s.message;
+    } else {
+      EXPECT_EQ(s.sign_iterations, 0) << s.message;
+      EXPECT_EQ(s.status, CareStatus::kInaccurate);
+      EXPECT_NE(s.message.find("left to a higher precision"), std::string::npos) << s.message;
+    }
+    o.bits = 512;
+    mp.SetStartScaling(d);
+    const MultiprecisionCareSummary t = mp.Solve(A1, B1, Q1, R, o);
+    ASSERT_TRUE(t.IsUsable()) << full << ": " << t.message;
+    EXPECT_TRUE(t.warm_started) << full;
+  }
 }
 
 TEST(MultiprecisionCare, AnIndefiniteStabilisingPIsRefusedWithThatCause) {

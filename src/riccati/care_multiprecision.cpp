@@ -304,6 +304,13 @@ class MultiprecisionCareSolver::Impl {
       }
       why += (why.empty() ? "" : "; ") + fmt::format("from the last solution: {}", plain);
     }
+    if (sum.precision_short && !o.full_solve_when_precision_short) {
+      sum.status = CareStatus::kInaccurate;
+      sum.message = fmt::format(
+          "no certified solution at {} bits: {}; the full solve left to a higher precision", o.bits,
+          why);
+      return sum;
+    }
     std::string sign_why;
     if (SignFunctionStart(o, sign_why)) {
       std::string newton_why;

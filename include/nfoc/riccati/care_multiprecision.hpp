@@ -37,6 +37,11 @@ struct MultiprecisionCareOptions {
   double residual_tolerance = 1e-12;  ///< on the relative residual, in (0, 1)
   int max_newton_steps = 40;          ///< Newton-Kleinman steps per start, in [1, 200]
   int max_sign_iterations = 400;      ///< sign-function iterations, in [1, 2000]
+  /// False: where every warm start failed and one of them reached the residual tolerance but
+  /// not the certificate (summary's precision_short), return without the full solve, for a
+  /// caller that raises the precision next. At a precision too low for the certificate the
+  /// sign iteration rarely certifies either and costs as much as 20 to 400 Newton steps.
+  bool full_solve_when_precision_short = true;
   /// False and a message naming the field when a value is outside the range above.
   bool IsValid(std::string* why) const;
   /// @throws InputError("MultiprecisionCareOptions", why) when !IsValid(&why).
