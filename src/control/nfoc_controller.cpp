@@ -466,8 +466,11 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
   }
   auto solve = [&]() -> const MultiprecisionCareSummary* {
     if (scale_start && mp_->has_warm_start()) mp_->SetStartScaling(start_scale_);
-    // Short of precision the raising below is the cure; the full solve waits for the cap.
-    mo.full_solve_when_precision_short = fixed || mo.bits >= precision_.max_bits;
+    // Short of precision the raising below is the cure. A warm start can also be "short" where
+    // it converged to a solution that is not the stabilising one, which no precision mends:
+    // past twice the held precision (or at the cap) the full solve runs too.
+    mo.full_solve_when_precision_short =
+        fixed || mo.bits >= precision_.max_bits || mo.bits >= 2 * held;
     return &mp_->Solve(A_, B_, Q_, R_, mo, q_exp_);
   };
   const MultiprecisionCareSummary* s = solve();
