@@ -427,6 +427,40 @@ TEST(SaturatedNfoc, TheLawAtEveryStageConvergesAtTheCoarsestStep) {
   EXPECT_EQ(sc.numerics().control_failures, 0);
 }
 
+// Through the windup most updates certify from a warm start at the precision held from the last
+// one; the rest are raised. Short of precision the raising comes before the sign function, which
+// at a precision too low for the certificate rarely certifies and costs 20 to 400 Newton steps
+// (BENCHMARKS.md section 4). Measured from 60 deg, stage law, 2.5e-4 s, 0.5 s: 2800 updates in
+// multiprecision from 2946 solves, 5 of them full; with the full solve at every precision tried
+// (as before the deferral) 151 of the same 2946. Bounds: at most 1 % full, at most 1.2 solves an
+// update.
+TEST(SaturatedNfoc, TheRaisingComesBeforeTheFullSolve) {
+  TwrScenario s;
+  s.saturation_V = kMaxonEc60Volts;
+  CareSummary why;
+  auto e = TwrExperiment::Build(s, &why);
+  ASSERT_TRUE(e) << why.BriefReport();
+  auto* c = dynamic_cast<NfocController*>(&e->controller());
+  ASSERT_NE(c, nullptr);
+  const NfocStats before = c->stats();
+  TwrRunOptions o;
+  o.pitch_deg = 60.0;
+  o.sim.dt = 2.5e-4;
+  o.sim.duration = 0.5;
+  o.sim.hold = ControlHold::kStage;
+  const TwrRunResult r = e->Run(o);
+  ASSERT_EQ(r.sim.status, RunStatus::kCompleted) << r.sim.reason;
+  ASSERT_TRUE(r.precision);
+  const NfocStats after = c->stats();
+  const long updates = r.precision->multiprecision_updates();
+  const long solves = after.multiprecision_solves - before.multiprecision_solves;
+  const long full = after.full_solves - before.full_solves;
+  EXPECT_GT(updates, 1000) << "the run should pass through the windup";
+  EXPECT_GE(solves, updates);
+  EXPECT_LE(solves, updates * 6 / 5);
+  EXPECT_LE(full, updates / 100) << full << " full solves in " << solves;
+}
+
 TEST(SaturatedNfoc, FollowsTheWindupAndComesOutStableAtTwoPrecisions) {
   const TwrRunResult low = Saturated60(PrecisionOptions{});
   ASSERT_TRUE(low.stable) << low.verdict;

@@ -471,7 +471,10 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
     // past twice the held precision (or at the cap) the full solve runs too.
     mo.full_solve_when_precision_short =
         fixed || mo.bits >= precision_.max_bits || mo.bits >= 2 * held;
-    return &mp_->Solve(A_, B_, Q_, R_, mo, q_exp_);
+    const MultiprecisionCareSummary* r = &mp_->Solve(A_, B_, Q_, R_, mo, q_exp_);
+    ++multiprecision_solves_;
+    if (r->sign_iterations > 0) ++full_solves_;
+    return r;
   };
   const MultiprecisionCareSummary* s = solve();
   // An eigenvalue on the imaginary axis at two precisions in a row is the problem's, not the
@@ -548,6 +551,8 @@ NfocStats NfocController::stats() const {
           .warm_fallbacks = warm_fallbacks_,
           .warm_steps = warm_steps_,
           .warm_factorisations = warm_factorisations_,
+          .multiprecision_solves = multiprecision_solves_,
+          .full_solves = full_solves_,
           .precision = precision_counts()};
 }
 

@@ -96,6 +96,11 @@ struct NfocStats {
   /// refactorised the Lyapunov operator (the expensive kind).
   long warm_steps = 0;
   long warm_factorisations = 0;
+  /// Multiprecision solves tried, one per precision tried for an update, and how many of them
+  /// ran the full (sign-function) solve: no warm start certified and, below twice the held
+  /// precision, none was merely short of precision. From construction.
+  long multiprecision_solves = 0;
+  long full_solves = 0;
   /// Updates by the precision that certified them, since the last Reset() (Simulate resets at
   /// the start of every run, so these are a run's own).
   PrecisionCounts precision;
@@ -180,6 +185,8 @@ class NfocController final : public Controller {
   long warm_fallbacks_ = 0;
   long warm_steps_ = 0;
   long warm_factorisations_ = 0;
+  long multiprecision_solves_ = 0;
+  long full_solves_ = 0;
   std::unique_ptr<internal::FastCarePath> fast_;  // null for n > 8 or m > 8
 
   bool TryWarmUpdate();
