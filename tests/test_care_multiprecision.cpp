@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <stdexcept>
 #include <string>
 
@@ -346,14 +347,20 @@ TEST(PrecisionOptions, ParseAndValidate) {
 // within 0.1 s, where double cannot certify any update, and the multiprecision path follows it
 // through to a balanced robot. dt = 2.5e-4 s, the coarsest step RK4 is stable at (the loop has a
 // pole near -6.8e3 rad/s), to keep the test to seconds.
-TwrRunResult Saturated60(const PrecisionOptions& precision, double dt = 2.5e-4,
-                         double duration = 10.0, ControlHold hold = ControlHold::kControl) {
+// NFOC on the 48 V augmented robot, printed Q_c.
+std::unique_ptr<TwrExperiment> Saturated48(const PrecisionOptions& precision = {}) {
   TwrScenario s;
   s.saturation_V = kMaxonEc60Volts;
   s.precision = precision;
   CareSummary why;
   auto e = TwrExperiment::Build(s, &why);
   if (!e) throw std::runtime_error(why.BriefReport());
+  return e;
+}
+
+TwrRunResult Saturated60(const PrecisionOptions& precision, double dt = 2.5e-4,
+                         double duration = 10.0, ControlHold hold = ControlHold::kControl) {
+  auto e = Saturated48(precision);
   TwrRunOptions o;
   o.pitch_deg = 60.0;
   o.sim.dt = dt;
@@ -435,11 +442,7 @@ TEST(SaturatedNfoc, TheLawAtEveryStageConvergesAtTheCoarsestStep) {
 // (as before the deferral) 151 of the same 2946. Bounds: at most 1 % full, at most 1.2 solves an
 // update.
 TEST(SaturatedNfoc, TheRaisingComesBeforeTheFullSolve) {
-  TwrScenario s;
-  s.saturation_V = kMaxonEc60Volts;
-  CareSummary why;
-  auto e = TwrExperiment::Build(s, &why);
-  ASSERT_TRUE(e) << why.BriefReport();
+  auto e = Saturated48();
   auto* c = dynamic_cast<NfocController*>(&e->controller());
   ASSERT_NE(c, nullptr);
   const NfocStats before = c->stats();
@@ -512,11 +515,7 @@ TEST(SaturatedNfoc, NearAxisPolesMiscountedByTheSignFunctionDoNotStopTheRun) {
   // within 7e-8 of the axis against ||H|| ~ 1e4, where its iteration barely moves them. A warm
   // Newton-Kleinman start reached the tolerance there, so more precision certifies the update;
   // the run used to stop at 0.05 s with "could not form a control".
-  TwrScenario s;
-  s.saturation_V = kMaxonEc60Volts;
-  CareSummary why;
-  auto e = TwrExperiment::Build(s, &why);
-  ASSERT_TRUE(e) << why.BriefReport();
+  auto e = Saturated48();
   TwrRunOptions o;
   o.pitch_deg = 75.0;
   o.sim.dt = 2.5e-4;
