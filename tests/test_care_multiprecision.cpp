@@ -464,6 +464,32 @@ TEST(SaturatedNfoc, TheRaisingComesBeforeTheFullSolve) {
   EXPECT_LE(full, updates / 100) << full << " full solves in " << solves;
 }
 
+// After a run of updates at one precision the next tries 4/5 of it first; where the need has
+// not fallen that try fails and costs a solve. From 66.3 deg (stage law, 2.5e-4 s, 0.3 s, 2048
+// bits at the most) 4742 updates took 5813 solves while every update after a failed try tried
+// again, and take 4829 now that each failed try doubles the wait before the next (16 to 256
+// updates). Bound: at most 5 % more solves than updates.
+TEST(SaturatedNfoc, AFailedTryAtALowerPrecisionWaitsLongerForTheNext) {
+  auto e = Saturated48();
+  auto* c = dynamic_cast<NfocController*>(&e->controller());
+  ASSERT_NE(c, nullptr);
+  TwrRunOptions o;
+  o.pitch_deg = 66.3;
+  o.sim.dt = 2.5e-4;
+  o.sim.duration = 0.3;
+  o.sim.hold = ControlHold::kStage;
+  const NfocStats before = c->stats();
+  const TwrRunResult r = e->Run(o);
+  ASSERT_EQ(r.sim.status, RunStatus::kCompleted) << r.sim.reason;
+  ASSERT_TRUE(r.precision);
+  const long updates = r.precision->multiprecision_updates();
+  const long solves = c->stats().multiprecision_solves - before.multiprecision_solves;
+  EXPECT_GT(updates, 2000) << "the run should pass through the windup";
+  EXPECT_GT(r.precision->max_bits, 1024) << "and need more than a few hundred bits";
+  EXPECT_GE(solves, updates);
+  EXPECT_LE(solves, updates * 21 / 20) << solves << " solves for " << updates << " updates";
+}
+
 TEST(SaturatedNfoc, FollowsTheWindupAndComesOutStableAtTwoPrecisions) {
   const TwrRunResult low = Saturated60(PrecisionOptions{});
   ASSERT_TRUE(low.stable) << low.verdict;

@@ -427,11 +427,15 @@ int RoundUpTo64(int bits) {
   return (bits + 63) / 64 * 64;
 }
 constexpr int kTryLowerAfter = 16;  // certified updates in a row before a lower precision is tried
+// A try that fails doubles the wait before the next, up to this: where the need stays put, the
+// failed tries (each a solve at 4/5 of the bits) would otherwise come at every update.
+constexpr int kTryLowerAfterAtMost = 256;
 }  // namespace
 
 // Double failed with summary_ saying why. Solves at the working precision the options choose,
 // raising it (kAuto) until the certificate holds or the cap is reached; after a run of updates
-// at one precision the next one tries a lower one first, since the windup's needs fall again.
+// at one precision the next one tries a lower one first, since the windup's needs fall again
+// (less often after each try that fails).
 void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double_start,
                                           int exponent) {
   const std::string double_failure = summary_.BriefReport();
@@ -444,8 +448,8 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
   mo.residual_tolerance = precision_.residual_tolerance.value_or(warm_.residual_tolerance);
   const int held = fixed ? precision_.bits : (mp_bits_ > 0 ? mp_bits_ : precision_.start_bits);
   mo.bits = held;
-  if (!fixed && mp_streak_ >= kTryLowerAfter && held > precision_.start_bits)
-    mo.bits = std::max(precision_.start_bits, RoundUpTo64(held * 4 / 5));
+  const bool try_lower = !fixed && mp_streak_ >= mp_lower_wait_ && held > precision_.start_bits;
+  if (try_lower) mo.bits = std::max(precision_.start_bits, RoundUpTo64(held * 4 / 5));
   const Eigen::Index ext = plant_.extended_state();
   q_exp_.setZero(A_.rows());
   if (exponent != 0)
@@ -518,7 +522,13 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
     mp_active_ = false;
     return;
   }
-  mp_streak_ = mo.bits == mp_bits_ ? mp_streak_ + 1 : 0;
+  if (try_lower) {
+    mp_lower_wait_ =
+        mo.bits < held ? kTryLowerAfter : std::min(kTryLowerAfterAtMost, 2 * mp_lower_wait_);
+    mp_streak_ = 0;
+  } else {
+    mp_streak_ = mo.bits == mp_bits_ ? mp_streak_ + 1 : 0;
+  }
   mp_bits_ = mo.bits;
   auto it = std::find_if(mp_counts_.begin(), mp_counts_.end(),
                          [&](const auto& e) { return e.first >= mo.bits; });
@@ -573,6 +583,7 @@ void NfocController::Reset() {
   if (mp_) mp_->Reset();
   mp_bits_ = 0;
   mp_streak_ = 0;
+  mp_lower_wait_ = kTryLowerAfter;
   double_updates_ = 0;
   mp_counts_.clear();
 }
