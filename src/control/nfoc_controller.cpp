@@ -448,7 +448,8 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
   mo.residual_tolerance = precision_.residual_tolerance.value_or(warm_.residual_tolerance);
   const int held = fixed ? precision_.bits : (mp_bits_ > 0 ? mp_bits_ : precision_.start_bits);
   mo.bits = held;
-  const bool try_lower = !fixed && mp_streak_ >= mp_lower_wait_ && held > precision_.start_bits;
+  const int wait = std::min(kTryLowerAfterAtMost, kTryLowerAfter << std::min(mp_failed_lower_, 8));
+  const bool try_lower = !fixed && mp_streak_ >= wait && held > precision_.start_bits;
   if (try_lower) mo.bits = std::max(precision_.start_bits, RoundUpTo64(held * 4 / 5));
   const Eigen::Index ext = plant_.extended_state();
   q_exp_.setZero(A_.rows());
@@ -523,8 +524,7 @@ void NfocController::MultiprecisionUpdate(const ConstVecRef& x, bool have_double
     return;
   }
   if (try_lower) {
-    mp_lower_wait_ =
-        mo.bits < held ? kTryLowerAfter : std::min(kTryLowerAfterAtMost, 2 * mp_lower_wait_);
+    mp_failed_lower_ = mo.bits < held ? 0 : mp_failed_lower_ + 1;
     mp_streak_ = 0;
   } else {
     mp_streak_ = mo.bits == mp_bits_ ? mp_streak_ + 1 : 0;
@@ -583,7 +583,7 @@ void NfocController::Reset() {
   if (mp_) mp_->Reset();
   mp_bits_ = 0;
   mp_streak_ = 0;
-  mp_lower_wait_ = kTryLowerAfter;
+  mp_failed_lower_ = 0;
   double_updates_ = 0;
   mp_counts_.clear();
 }

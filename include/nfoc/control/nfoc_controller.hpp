@@ -173,8 +173,7 @@ class NfocController final : public Controller {
   bool mp_active_ = false;                        // the last update was solved by mp_
   int mp_bits_ = 0;                               // where the next multiprecision update starts
   int mp_streak_ = 0;                             // updates certified at mp_bits_ in a row
-  int mp_lower_wait_ = 16;  // the streak before a lower precision is tried (kTryLowerAfter, doubled
-                            // by each try that fails)
+  int mp_failed_lower_ = 0;  // tries at a lower precision failed in a row: each doubles the wait
   long double_updates_ = 0;
   std::vector<std::pair<int, long>> mp_counts_;  // (bits, updates), bits ascending
   Eigen::MatrixXd P_before_;  // the last usable P, kept across a failed reference solve
