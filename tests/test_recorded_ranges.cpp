@@ -152,6 +152,27 @@ TEST_F(RecordedFiles, TwoSearchesOfOneRungMakeOneBracket) {
   EXPECT_NE(ladders[0].Describe().find("-0.3 deg"), std::string::npos) << ladders[0].Describe();
 }
 
+TEST_F(RecordedFiles, AtOneFailurePitchTheRobotsFateIsShownOverASolversStop) {
+  // The same rung searched twice: once stopped by a precision cap, once (a higher cap) to the
+  // fall. Either file may be read first.
+  const std::string stop =
+      "unstable: stopped at t = 1.8 s, nfoc could not form a control: CARE precision_exhausted; "
+      "fall not proved: no a-priori box";
+  for (const auto& [stop_file, fall_file] :
+       {std::pair{"a.json", "b.json"}, std::pair{"b.json", "a.json"}}) {
+    json s = Rung(1.25e-4, 56.4, 56.5);
+    s["range"]["failure_verdict"] = stop;
+    Write(stop_file, s);
+    Write(fall_file, Rung(1.25e-4, 56.4, 56.5));
+    const auto ladders = GroupRecordedLadders(ReadRecordedRanges(dir_.string()));
+    ASSERT_EQ(ladders.size(), 1u);
+    ASSERT_EQ(ladders[0].rungs.size(), 1u);
+    EXPECT_EQ(ladders[0].rungs[0].failure_verdict,
+              "unstable: stopped at t = 1 s, |psi| exceeded 135 deg")
+        << "stop read from " << stop_file;
+  }
+}
+
 TEST_F(RecordedFiles, RunsTakenFromAJournalAreNotCountedAgain) {
   json j = Rung(1.25e-4, 55.0, std::nullopt);
   j["range"]["runs"] = 2;

@@ -66,15 +66,29 @@ std::string Deg(const std::optional<double>& v) {
   return v ? fmt::format("{:.1f}", *v) : std::string("none");
 }
 
+// A run the controller stopped (a precision cap) whose fall was not proved: the verdict says
+// where the solver gave up, not the robot's fate (TwrExperiment::Run writes "unstable: falls:"
+// where it proved the fall).
+bool SolverStop(const std::string& verdict) {
+  return verdict.find("could not form a control") != std::string::npos &&
+         verdict.rfind("unstable: falls: ", 0) != 0;
+}
+
 // Two searches of one rung (a second one over points the first did not reach) as one: its
-// stable end the higher, its failure the lower, which must stay above it.
+// stable end the higher, its failure the lower, which must stay above it. Where both fail at
+// the same pitch, a verdict of the robot's fate is kept over a solver's stop (a search run
+// again with a higher precision cap), whatever order the files are read in.
 void Merge(RecordedRange& into, const RecordedRange& r) {
   const auto higher = [](std::optional<double> a, std::optional<double> b) {
     return a && b ? std::optional(std::max(*a, *b)) : a ? a : b;
   };
   std::optional<double> failure = into.first_unstable_deg;
   std::string verdict = into.failure_verdict;
-  if (r.first_unstable_deg && (!failure || *r.first_unstable_deg < *failure)) {
+  const bool same_and_physical = r.first_unstable_deg && failure &&
+                                 *r.first_unstable_deg == *failure && SolverStop(verdict) &&
+                                 !SolverStop(r.failure_verdict);
+  if (same_and_physical ||
+      (r.first_unstable_deg && (!failure || *r.first_unstable_deg < *failure))) {
     failure = r.first_unstable_deg;
     verdict = r.failure_verdict;
   }
