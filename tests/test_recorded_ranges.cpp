@@ -154,23 +154,28 @@ TEST_F(RecordedFiles, TwoSearchesOfOneRungMakeOneBracket) {
 
 TEST_F(RecordedFiles, AtOneFailurePitchTheRobotsFateIsShownOverASolversStop) {
   // The same rung searched twice: once stopped by a precision cap, once (a higher cap) to the
-  // fall. Either file may be read first.
+  // fall. Either file may be read first, and either pitch may be an --ascend walk's sum of
+  // steps, which misses 66.7 by one rounding.
   const std::string stop =
       "unstable: stopped at t = 1.8 s, nfoc could not form a control: CARE precision_exhausted; "
       "fall not proved: no a-priori box";
+  const double walked = 66.6 + 0.1;
+  ASSERT_NE(walked, 66.7);  // what makes the case
   for (const auto& [stop_file, fall_file] :
-       {std::pair{"a.json", "b.json"}, std::pair{"b.json", "a.json"}}) {
-    json s = Rung(1.25e-4, 56.4, 56.5);
-    s["range"]["failure_verdict"] = stop;
-    Write(stop_file, s);
-    Write(fall_file, Rung(1.25e-4, 56.4, 56.5));
-    const auto ladders = GroupRecordedLadders(ReadRecordedRanges(dir_.string()));
-    ASSERT_EQ(ladders.size(), 1u);
-    ASSERT_EQ(ladders[0].rungs.size(), 1u);
-    EXPECT_EQ(ladders[0].rungs[0].failure_verdict,
-              "unstable: stopped at t = 1 s, |psi| exceeded 135 deg")
-        << "stop read from " << stop_file;
-  }
+       {std::pair{"a.json", "b.json"}, std::pair{"b.json", "a.json"}})
+    for (const auto& [stop_pitch, fall_pitch] :
+         {std::pair{66.7, 66.7}, std::pair{walked, 66.7}, std::pair{66.7, walked}}) {
+      json s = Rung(6.25e-5, 66.6, stop_pitch);
+      s["range"]["failure_verdict"] = stop;
+      Write(stop_file, s);
+      Write(fall_file, Rung(6.25e-5, 66.6, fall_pitch));
+      const auto ladders = GroupRecordedLadders(ReadRecordedRanges(dir_.string()));
+      ASSERT_EQ(ladders.size(), 1u);
+      ASSERT_EQ(ladders[0].rungs.size(), 1u);
+      EXPECT_EQ(ladders[0].rungs[0].failure_verdict,
+                "unstable: stopped at t = 1 s, |psi| exceeded 135 deg")
+          << "stop read from " << stop_file << " at " << stop_pitch << ", fall at " << fall_pitch;
+    }
 }
 
 TEST_F(RecordedFiles, RunsTakenFromAJournalAreNotCountedAgain) {

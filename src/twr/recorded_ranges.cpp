@@ -82,13 +82,16 @@ void Merge(RecordedRange& into, const RecordedRange& r) {
   const auto higher = [](std::optional<double> a, std::optional<double> b) {
     return a && b ? std::optional(std::max(*a, *b)) : a ? a : b;
   };
+  // An --ascend walk's pitches are sums of steps (66.69999999999999 for 66.7): pitches this
+  // close are one pitch.
+  constexpr double kSamePitchDeg = 1e-6;
   std::optional<double> failure = into.first_unstable_deg;
   std::string verdict = into.failure_verdict;
-  const bool same_and_physical = r.first_unstable_deg && failure &&
-                                 *r.first_unstable_deg == *failure && SolverStop(verdict) &&
-                                 !SolverStop(r.failure_verdict);
+  const bool same =
+      r.first_unstable_deg && failure && std::abs(*r.first_unstable_deg - *failure) < kSamePitchDeg;
+  const bool same_and_physical = same && SolverStop(verdict) && !SolverStop(r.failure_verdict);
   if (same_and_physical ||
-      (r.first_unstable_deg && (!failure || *r.first_unstable_deg < *failure))) {
+      (r.first_unstable_deg && !same && (!failure || *r.first_unstable_deg < *failure))) {
     failure = r.first_unstable_deg;
     verdict = r.failure_verdict;
   }
