@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_run.hpp"
+#include "nfoc/control/nfoc_controller.hpp"
 #include "nfoc/error.hpp"
 #include "nfoc/twr/range_journal.hpp"
 
@@ -135,6 +136,50 @@ TEST_F(Journal, AResumedSearchReusesItsRunsAndGivesTheSameAnswer) {
   const json d = json::parse(o.out);
   for (const auto& s : d.at("steps"))
     for (const auto& p : s.at("probes")) EXPECT_FALSE(p.at("reused").get<bool>());
+}
+
+TEST_F(Journal, ThePrecisionCapIsPartOfTheSearchGivenOrNot) {
+  // Where a run through the windup stops depends on the cap: a journal made under another cap,
+  // or under another default, must not be resumed; the default given explicitly is the same
+  // search.
+  const std::vector<std::string> args = {
+      "range", "--controller", "loc", "--dt",   "1e-3",      "--duration",
+      "1",     "--lo",         "20",  "--hi",   "40",        "--resolution",
+      "5",     "--scan-step",  "10",  "--json", "--journal", Path().string()};
+  const auto reused = [&](const std::vector<std::string>& extra) {
+    std::vector<std::string> a = args;
+    a.insert(a.end(), extra.begin(), extra.end());
+    const testing_cli::CliResult r = Run(a);
+    EXPECT_EQ(r.code, 0) << r.err;
+    std::size_t n = 0, all = 0;
+    const json out = json::parse(r.out);  // named, as above
+    for (const auto& s : out.at("steps"))
+      for (const auto& p : s.at("probes")) {
+        ++all;
+        n += p.at("reused").get<bool>() ? 1 : 0;
+      }
+    return std::pair{n, all};
+  };
+  const auto [none, made] = reused({});
+  ASSERT_GE(made, 2u);
+  EXPECT_EQ(none, 0u);
+  const int cap = PrecisionOptions{}.max_bits;
+  std::ifstream in(Path());
+  std::string first;
+  std::getline(in, first);
+  EXPECT_NE(first.find("max-precision=" + std::to_string(cap)), std::string::npos) << first;
+  EXPECT_EQ(reused({"--max-precision", std::to_string(cap)}), std::pair(made, made));
+  EXPECT_EQ(reused({"--max-precision", std::to_string(cap / 2)}).first, 0u);
+  // A line of the key before the cap joined it, when the default cap was another.
+  std::string old_key = first;
+  const std::string entry = "\"max-precision=" + std::to_string(cap) + "\"";
+  const std::size_t at = old_key.find(entry);
+  ASSERT_NE(at, std::string::npos) << old_key;
+  const bool after_comma = at > 0 && old_key[at - 1] == ',';
+  old_key.erase(after_comma ? at - 1 : at, entry.size() + (after_comma ? 1 : 0));
+  ASSERT_TRUE(json::accept(old_key)) << old_key;
+  WriteText(old_key + "\n");
+  EXPECT_EQ(reused({}).first, 0u);
 }
 
 TEST_F(Journal, ADamagedJournalIsBadInput) {

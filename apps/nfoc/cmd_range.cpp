@@ -25,16 +25,22 @@ namespace nfoc::cli {
 namespace {
 
 // What identifies the search's runs: the version and every option given, less those that only
-// steer the search (where it looks, its step, threads and output), in CLI11's config form.
+// steer the search (where it looks, its step, threads and output), in CLI11's config form. The
+// precision cap decides where a run through the windup stops and its default has been raised,
+// so it is there given or not: a journal made under the old default is not this one's.
 nlohmann::json JournalSearchKey(const CLI::App& sub) {
   static const std::set<std::string> kSearchOnly = {"lo",      "hi",      "resolution", "scan-step",
                                                     "hint",    "threads", "progress",   "json",
                                                     "journal", "dt",      "min-dt",     "ascend"};
+  std::set<std::string> given;
+  std::istringstream given_lines(sub.config_to_str(false, false));
+  for (std::string line; std::getline(given_lines, line);) given.insert(line);
   nlohmann::json options = nlohmann::json::array();
-  std::istringstream lines(sub.config_to_str(false, false));
+  std::istringstream lines(sub.config_to_str(true, false));  // in the order given ones come
   for (std::string line; std::getline(lines, line);) {
     const std::string key = line.substr(0, line.find('='));
-    if (!line.empty() && !kSearchOnly.count(key)) options.push_back(line);
+    if (!line.empty() && !kSearchOnly.count(key) && (given.count(line) || key == "max-precision"))
+      options.push_back(line);
   }
   return {{"nfoc", kVersion}, {"options", options}};
 }
