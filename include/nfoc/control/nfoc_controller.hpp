@@ -55,11 +55,12 @@ struct PrecisionOptions {
   PrecisionMode mode = PrecisionMode::kAuto;
   int bits = 256;        ///< kFixed: the working precision [bits]
   int start_bits = 128;  ///< kAuto: the first precision tried after double fails
-  /// kAuto: the cap; beyond it the update fails as kPrecisionExhausted. High enough that the
-  /// 48 V runs near the edge of the range are followed until the robot balances or falls (two
-  /// that 16384 bits stopped with the robot falling reach |psi| > 135 deg at 20032 and 23552
-  /// bits, BENCHMARKS.md section 4), at the cost of slow updates there.
-  int max_bits = 32768;
+  /// kAuto: the cap; beyond it the update fails as kPrecisionExhausted. The most the solver
+  /// takes, so that the 48 V runs near the edge of the range are followed until the robot
+  /// balances or falls (the stage rungs' first failures that 32768 bits stopped with the robot
+  /// falling reach |psi| > 135 deg at 37568-45440 bits, BENCHMARKS.md section 4), at the cost
+  /// of slow updates there.
+  int max_bits = MultiprecisionCareOptions::kMaxBits;
   /// The multiprecision certificate's bound on the relative residual, in (0, 1); absent,
   /// WarmStartOptions::residual_tolerance (1e-12). Newton stops once it holds, so P carries an
   /// error of about this size that the wound-up loop amplifies in the trajectory, differently
