@@ -98,6 +98,8 @@ TEST_F(RecordedFiles, ConvergedWhenTheTwoFinestRungsAgreeWithinTheResolution) {
   EXPECT_NE(ladders[0].Describe().find("67.5, 67.3, 67.3 deg"), std::string::npos)
       << ladders[0].Describe();
   EXPECT_NE(ladders[0].Describe().find("converged at 0.1 deg"), std::string::npos);
+  EXPECT_EQ(ladders[0].ConvergedDeg(), 67.3);
+  EXPECT_TRUE(ladders[0].FirstFailureIsTheRobots());  // Rung's verdict: |psi| exceeded 135 deg
   const ReportTable t = RecordedLaddersTable(ladders, "here");
   EXPECT_EQ(t.rows.size(), 3u);
   for (const auto& row : t.rows) EXPECT_EQ(row.size(), t.header.size());
@@ -111,6 +113,25 @@ TEST_F(RecordedFiles, NotConvergedWhenTheLastHalvingMovesMoreThanTheResolution) 
   ASSERT_EQ(ladders.size(), 1u);
   EXPECT_FALSE(ladders[0].converged);
   EXPECT_NE(ladders[0].Describe().find("-0.2 deg"), std::string::npos) << ladders[0].Describe();
+  EXPECT_FALSE(ladders[0].ConvergedDeg());
+}
+
+TEST_F(RecordedFiles, AFinestRungStoppedByTheCapHasNoPhysicalFirstFailure) {
+  json stop = Rung(6.25e-5, 67.3, 67.4);
+  stop["range"]["failure_verdict"] =
+      "unstable: stopped at t = 1.3 s, nfoc could not form a control: CARE precision_exhausted";
+  json proved = stop;
+  proved["range"]["failure_verdict"] =
+      "unstable: falls: from the state at t = 1.3 s, where the run stopped, no |v| <= 48 V keeps "
+      "|psi| <= 135 deg; it stopped because nfoc could not form a control";
+  Write("a.json", Rung(1.25e-4, 67.3, 67.4));
+  for (const auto& [finest, physical] : {std::pair{stop, false}, std::pair{proved, true}}) {
+    Write("b.json", finest);
+    const auto ladders = GroupRecordedLadders(ReadRecordedRanges(dir_.string()));
+    ASSERT_EQ(ladders.size(), 1u);
+    EXPECT_EQ(ladders[0].ConvergedDeg(), 67.3);
+    EXPECT_EQ(ladders[0].FirstFailureIsTheRobots(), physical) << finest["range"]["failure_verdict"];
+  }
 }
 
 TEST_F(RecordedFiles, AnUnbracketedFinestRungIsNotConverged) {

@@ -234,8 +234,18 @@ void AttachRecordedLadders(const std::vector<RangeClaim>& ranges, std::vector<Cl
     const std::string line = fmt::format("recorded ladder, {}: {}", HoldText(l.hold), l.Describe());
     c->verdict +=
         fmt::format(". Not re-run here (section '{}'), the {}", kRecordedLaddersTitle, line);
-    // The summary's line too: the recorded answer is the one past the budget's cap.
-    if (!c->reason.empty()) c->reason += "; " + line;
+    if (c->reason.empty()) continue;
+    // The summary's line too: the recorded answer is the one past the budget's cap, and a
+    // converged one is the claim's answer, so it leads.
+    if (const std::optional<double> deg = l.ConvergedDeg()) {
+      c->reason = fmt::format(
+          "converged in dt ({}, recorded): {:.1f} deg against the paper's {:.1f} deg ({:+.1f} "
+          "deg), its first failure {}; this run's own search, within its budget: {}",
+          HoldText(l.hold), *deg, rc->paper_deg, *deg - rc->paper_deg,
+          l.FirstFailureIsTheRobots() ? "the robot's" : "a precision cap's stop", c->reason);
+    } else {
+      c->reason += "; " + line;
+    }
   }
 }
 

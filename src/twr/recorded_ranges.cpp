@@ -255,6 +255,16 @@ std::string RecordedLadder::Describe() const {
                    *b.last_stable_deg - *a.last_stable_deg, resolution_deg);
 }
 
+std::optional<double> RecordedLadder::ConvergedDeg() const {
+  if (!converged || rungs.empty()) return std::nullopt;
+  return rungs.back().last_stable_deg;
+}
+
+bool RecordedLadder::FirstFailureIsTheRobots() const {
+  return !rungs.empty() && rungs.back().first_unstable_deg &&
+         !SolverStop(rungs.back().failure_verdict);
+}
+
 ReportTable RecordedLaddersTable(const std::vector<RecordedLadder>& ladders,
                                  const std::string& source) {
   ReportTable t;

@@ -71,6 +71,11 @@ struct RecordedLadder {
   /// "67.5, 67.3, 67.3 deg at dt 2.5e-4, 1.25e-4, 6.25e-5 s: converged at 0.1 deg"; "not
   /// converged" otherwise, with the last move.
   std::string Describe() const;
+  /// The ladder's answer, the finest rung's last stable pitch [deg]; empty unless converged.
+  std::optional<double> ConvergedDeg() const;
+  /// Whether the finest rung's first failure is the robot's (it falls, or does not settle), not
+  /// a precision cap's stop with the fall unproved.
+  bool FirstFailureIsTheRobots() const;
 };
 
 /// Groups @p ranges into ladders (in order of first appearance). Files of the same rung are
