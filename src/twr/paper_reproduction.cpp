@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <optional>
 
@@ -213,9 +214,12 @@ std::vector<std::string> RangeFigures(const std::string& id) {
 
 // Each recorded ladder's answer after its claim's verdict, where it ran the claim's scenario; a
 // ladder that names no range claim, or another scenario, is a warning and stays in its table.
+// In the summary's line (the reason) converged ladders lead, as the claim's answer past the
+// budget's cap, and the others follow the run's own search.
 void AttachRecordedLadders(const std::vector<RangeClaim>& ranges, std::vector<Claim>& claims,
                            const std::vector<RecordedLadder>& ladders,
                            std::vector<std::string>& warnings) {
+  std::map<std::string, std::vector<std::string>> leading, trailing;  // by claim id
   for (const RecordedLadder& l : ladders) {
     const auto rc = std::find_if(ranges.begin(), ranges.end(),
                                  [&](const RangeClaim& r) { return r.id == l.claim; });
@@ -234,18 +238,22 @@ void AttachRecordedLadders(const std::vector<RangeClaim>& ranges, std::vector<Cl
     const std::string line = fmt::format("recorded ladder, {}: {}", HoldText(l.hold), l.Describe());
     c->verdict +=
         fmt::format(". Not re-run here (section '{}'), the {}", kRecordedLaddersTitle, line);
-    if (c->reason.empty()) continue;
-    // The summary's line too: the recorded answer is the one past the budget's cap, and a
-    // converged one is the claim's answer, so it leads.
-    if (const std::optional<double> deg = l.ConvergedDeg()) {
-      c->reason = fmt::format(
+    if (const std::optional<double> deg = l.ConvergedDeg())
+      leading[l.claim].push_back(fmt::format(
           "converged in dt ({}, recorded): {:.1f} deg against the paper's {:.1f} deg ({:+.1f} "
-          "deg), its first failure {}; this run's own search, within its budget: {}",
+          "deg), its first failure {}",
           HoldText(l.hold), *deg, rc->paper_deg, *deg - rc->paper_deg,
-          l.FirstFailureIsTheRobots() ? "the robot's" : "a precision cap's stop", c->reason);
-    } else {
-      c->reason += "; " + line;
-    }
+          l.FirstFailureIsTheRobots() ? "the robot's" : "a precision cap's stop"));
+    else
+      trailing[l.claim].push_back(line);
+  }
+  for (Claim& c : claims) {
+    if (c.reason.empty()) continue;
+    if (const auto t = trailing.find(c.id); t != trailing.end())
+      c.reason += "; " + fmt::format("{}", fmt::join(t->second, "; "));
+    if (const auto l = leading.find(c.id); l != leading.end())
+      c.reason = fmt::format("{}; this run's own search, within its budget: {}",
+                             fmt::join(l->second, "; "), c.reason);
   }
 }
 
