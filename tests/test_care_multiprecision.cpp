@@ -465,10 +465,9 @@ TEST(SaturatedNfoc, TheRaisingComesBeforeTheFullSolve) {
 }
 
 // After a run of updates at one precision the next tries 4/5 of it first; where the need has
-// not fallen that try fails and costs a solve. From 66.3 deg (stage law, 2.5e-4 s, 0.3 s, 2048
-// bits at the most) 4742 updates took 5813 solves while every update after a failed try tried
-// again, and take 4829 now that each failed try doubles the wait before the next (16 to 256
-// updates). Bound: at most 5 % more solves than updates.
+// not fallen that try fails and costs a solve, so each failed try doubles the wait before the
+// next (16 to 256 updates). Without that, this run (66.3 deg, stage law, 2.5e-4 s, 0.3 s) makes
+// over 20 % more solves than updates (BENCHMARKS.md section 4). Bound: at most 5 % more.
 TEST(SaturatedNfoc, AFailedTryAtALowerPrecisionWaitsLongerForTheNext) {
   auto e = Saturated48();
   auto* c = dynamic_cast<NfocController*>(&e->controller());

@@ -26,8 +26,8 @@ namespace {
 
 // What identifies the search's runs: the version and every option given, less those that only
 // steer the search (where it looks, its step, threads and output), in CLI11's config form. The
-// precision cap decides where a run through the windup stops and its default has been raised,
-// so it is there given or not: a journal made under the old default is not this one's.
+// precision cap decides where a run through the windup stops, so it is there given or not: a
+// journal made under another default cap is another search.
 nlohmann::json JournalSearchKey(const CLI::App& sub) {
   static const std::set<std::string> kSearchOnly = {"lo",      "hi",      "resolution", "scan-step",
                                                     "hint",    "threads", "progress",   "json",

@@ -250,7 +250,7 @@ void AttachRecordedLadders(const std::vector<RangeClaim>& ranges, std::vector<Cl
   for (Claim& c : claims) {
     if (c.reason.empty()) continue;
     if (const auto t = trailing.find(c.id); t != trailing.end())
-      c.reason += "; " + fmt::format("{}", fmt::join(t->second, "; "));
+      c.reason += fmt::format("; {}", fmt::join(t->second, "; "));
     if (const auto l = leading.find(c.id); l != leading.end())
       c.reason = fmt::format("{}; this run's own search, within its budget: {}",
                              fmt::join(l->second, "; "), c.reason);

@@ -57,9 +57,8 @@ struct PrecisionOptions {
   int start_bits = 128;  ///< kAuto: the first precision tried after double fails
   /// kAuto: the cap; beyond it the update fails as kPrecisionExhausted. The most the solver
   /// takes, so that the 48 V runs near the edge of the range are followed until the robot
-  /// balances or falls (the stage rungs' first failures that 32768 bits stopped with the robot
-  /// falling reach |psi| > 135 deg at 37568-45440 bits, BENCHMARKS.md section 4), at the cost
-  /// of slow updates there.
+  /// balances or falls (their first failures need more than half of it, BENCHMARKS.md
+  /// section 4), at the cost of slow updates there.
   int max_bits = MultiprecisionCareOptions::kMaxBits;
   /// The multiprecision certificate's bound on the relative residual, in (0, 1); absent,
   /// WarmStartOptions::residual_tolerance (1e-12). Newton stops once it holds, so P carries an
