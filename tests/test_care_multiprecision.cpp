@@ -183,17 +183,47 @@ TEST(MultiprecisionCare, ShortOfPrecisionTheFullSolveCanBeLeftToTheNextPrecision
   }
 }
 
-TEST(MultiprecisionCare, AnIndefiniteStabilisingPIsRefusedWithThatCause) {
+TEST(MultiprecisionCare, AnIndefiniteStabilisingPIsCertifiedThroughTheClosedLoop) {
   // a = -1, b = r = 1, q = -1/2: p^2 + 2p + 1/2 = 0, and the stabilising root (a - bk < 0 needs
-  // p > -1) is p = -1 + sqrt(1/2) < 0. x'Px is then no Lyapunov function: the refusal must say
-  // that, not only ask for more precision.
+  // p > -1) is p = -1 + sqrt(1/2) < 0. x'Px is then no Lyapunov function, but x'Xx with
+  // Ac X + X Ac = -1, X = 1 / (2 sqrt(1/2)), is. From the other root (Ac = +sqrt(1/2), X < 0) the
+  // warm start must be refused and the sign function find the stabilising one.
   const MatrixXd A = MatrixXd::Constant(1, 1, -1.0), B = MatrixXd::Constant(1, 1, 1.0),
                  Q = MatrixXd::Constant(1, 1, -0.5), R = MatrixXd::Constant(1, 1, 1.0);
-  MultiprecisionCareSolver mp(1, 1);
-  mp.SetWarmStart(MatrixXd::Constant(1, 1, -1.0 + std::sqrt(0.5)));
+  const double stabilising = -1.0 + std::sqrt(0.5);
+  for (const double start : {stabilising, -1.0 - std::sqrt(0.5)}) {
+    MultiprecisionCareSolver mp(1, 1);
+    mp.SetWarmStart(MatrixXd::Constant(1, 1, start));
+    const MultiprecisionCareSummary& s = mp.Solve(A, B, Q, R, MultiprecisionCareOptions{});
+    ASSERT_TRUE(s.IsUsable()) << "from " << start << ": " << s.message;
+    EXPECT_TRUE(s.closed_loop_certificate) << start;
+    EXPECT_EQ(s.warm_started, start == stabilising) << start;
+    // Rounded from 256 bits: within an ulp or two of |p| ~ 0.29.
+    EXPECT_NEAR(mp.P()(0, 0), stabilising, 1e-16) << start;
+  }
+}
+
+TEST(MultiprecisionCare, ASingularQBeyondTheStateLyapunovCertificateIsCertified) {
+  // Triple integrator, u on x3, Q = e1 e1', R = 1: -(Ac'P + P Ac) = Q + K'K has rank at most 2 of
+  // 3 at any precision, so only the closed loop's own Lyapunov function can certify it. The
+  // optimal loop is the third-order Butterworth s^3 + 2 s^2 + 2 s + 1: K = [1, 2, 2] exactly.
+  MatrixXd A = MatrixXd::Zero(3, 3);
+  A(0, 1) = A(1, 2) = 1.0;
+  const MatrixXd B = Eigen::VectorXd::Unit(3, 2), R = MatrixXd::Identity(1, 1);
+  MatrixXd Q = MatrixXd::Zero(3, 3);
+  Q(0, 0) = 1.0;
+  MultiprecisionCareSolver mp(3, 1);
   const MultiprecisionCareSummary& s = mp.Solve(A, B, Q, R, MultiprecisionCareOptions{});
-  EXPECT_FALSE(s.IsUsable());
-  EXPECT_NE(s.message.find("P is not positive definite"), std::string::npos) << s.message;
+  ASSERT_TRUE(s.IsUsable()) << s.message;
+  EXPECT_TRUE(s.closed_loop_certificate);
+  // Newton stops at 1e-12 relative residual: K (entries 1 and 2) is within about that.
+  for (int j = 0; j < 3; ++j) EXPECT_NEAR(mp.K()(0, j), j == 0 ? 1.0 : 2.0, 1e-12) << j;
+  // With Q > 0 x'Px itself is the certificate.
+  MultiprecisionCareSolver definite(3, 1);
+  const MultiprecisionCareSummary& d =
+      definite.Solve(A, B, MatrixXd::Identity(3, 3), R, MultiprecisionCareOptions{});
+  ASSERT_TRUE(d.IsUsable()) << d.message;
+  EXPECT_FALSE(d.closed_loop_certificate);
 }
 
 TEST(MultiprecisionCare, TheCertificateRefusesTheAntiStabilisingRoot) {

@@ -262,6 +262,7 @@ class MultiprecisionCareSolver::Impl {
       for (Index i = 0; i < n_; ++i)
         if (const long e = static_cast<long>(q_exp(i)) + q_exp(j); e != 0)
           mpfr_mul_2si(Q_(i, j), Q_(i, j), e, kRnd);
+    q_definite_ = CertifyPositiveDefinite(Q_, W_, s_);
     if (!FormFactor(B, R)) {
       sum.status = CareStatus::kRNotPositiveDefinite;
       sum.message = "R is not symmetric positive definite in the working precision";
@@ -385,6 +386,7 @@ class MultiprecisionCareSolver::Impl {
     Ac_.Resize(n_, n_, b);
     M_.Resize(n_, n_, b);
     W_.Resize(n_, n_, b);
+    Xc_.Resize(n_, n_, b);
     L_.Resize(N_, N_, b);
     rhs_.Resize(N_, 1, b);
     s_.SetPrecision(b);
@@ -471,10 +473,9 @@ class MultiprecisionCareSolver::Impl {
   // Index of (i, j), i <= j, in the upper triangle stored column by column.
   static Index Vech(Index i, Index j) { return j * (j + 1) / 2 + i; }
 
-  // Solves Ac'X + X Ac = -Res for symmetric X and adds it to P; false when the Lyapunov
-  // operator is singular in the working precision.
-  bool LyapunovStep() {
-    mpfr_ptr t = s_[0];
+  // L_ = the operator X -> Ac'X + X Ac on symmetric X (in Vech coordinates), LU-factored; false
+  // when it is singular in the working precision.
+  bool FactorLyapunov() {
     for (Index c = 0; c < N_; ++c)
       for (Index r = 0; r < N_; ++r) mpfr_set_zero(L_(r, c), 1);
     // Row (i, j), column (k, l): the coefficient of x_kl in (Ac'X + X Ac)_ij, with
@@ -492,10 +493,17 @@ class MultiprecisionCareSolver::Impl {
               if (i == l) mpfr_add(e, e, Ac_(k, j), kRnd);
             }
           }
-        mpfr_neg(rhs_(row, 0), Res_(i, j), kRnd);
       }
-    if (!LuFactor(L_, piv_, t)) return false;
-    LuSolve(L_, piv_, rhs_, t);
+    return LuFactor(L_, piv_, s_[0]);
+  }
+
+  // Solves Ac'X + X Ac = -Res for symmetric X and adds it to P; false when the Lyapunov
+  // operator is singular in the working precision.
+  bool LyapunovStep() {
+    if (!FactorLyapunov()) return false;
+    for (Index j = 0; j < n_; ++j)
+      for (Index i = 0; i <= j; ++i) mpfr_neg(rhs_(Vech(i, j), 0), Res_(i, j), kRnd);
+    LuSolve(L_, piv_, rhs_, s_[0]);
     for (Index j = 0; j < n_; ++j)
       for (Index i = 0; i <= j; ++i) {
         mpfr_add(Pt_(i, j), Pt_(i, j), rhs_(Vech(i, j), 0), kRnd);
@@ -504,19 +512,41 @@ class MultiprecisionCareSolver::Impl {
     return true;
   }
 
-  // P > 0 and -(Ac'P + P Ac) > 0, with Ac from the current P (needs ClosedLoop()).
-  bool Certified() {
-    p_definite_ = CertifyPositiveDefinite(Pt_, W_, s_);
-    if (!p_definite_) return false;
-    Multiply(M_, Ac_, true, Pt_, false);  // Ac'P; M = -(Ac'P + (Ac'P)')
+  // -(Ac'V + V Ac) > 0 for the symmetric V (needs ClosedLoop()); AtP_ is its scratch, free once
+  // the residual is formed.
+  bool DecreasesAlongClosedLoop(const Mat& V) {
+    Multiply(M_, Ac_, true, V, false);  // Ac'V; M = -(Ac'V + (Ac'V)')
     for (Index j = 0; j < n_; ++j)
       for (Index i = 0; i <= j; ++i) {
         mpfr_add(s_[5], M_(i, j), M_(j, i), kRnd);
         mpfr_neg(s_[5], s_[5], kRnd);
-        mpfr_set(AtP_(i, j), s_[5], kRnd);  // AtP_ is free once the residual is formed
+        mpfr_set(AtP_(i, j), s_[5], kRnd);
         mpfr_set(AtP_(j, i), s_[5], kRnd);
       }
     return CertifyPositiveDefinite(AtP_, W_, s_);
+  }
+
+  // Is Ac = A - GP Hurwitz (needs ClosedLoop())? With Q > 0, V = x'Px shows it: P > 0 and
+  // -(Ac'P + P Ac) = Q + PGP - Res(P) > 0. With Q singular or indefinite it need not: that matrix
+  // has rank at most rank(Q) + m, and the stabilising P may itself be singular or indefinite. Then
+  // V = x'Xx with Ac'X + X Ac = -I does, X > 0 and -(Ac'X + X Ac) > 0 as computed, which holds
+  // exactly when Ac is Hurwitz (given the precision to resolve it).
+  bool Certified() {
+    summary_.closed_loop_certificate = false;
+    p_definite_ = CertifyPositiveDefinite(Pt_, W_, s_);
+    if (p_definite_ && DecreasesAlongClosedLoop(Pt_)) return true;
+    if (q_definite_ || !FactorLyapunov()) return false;
+    for (Index j = 0; j < n_; ++j)
+      for (Index i = 0; i <= j; ++i) mpfr_set_si(rhs_(Vech(i, j), 0), i == j ? -1 : 0, kRnd);
+    LuSolve(L_, piv_, rhs_, s_[0]);
+    for (Index j = 0; j < n_; ++j)
+      for (Index i = 0; i <= j; ++i) {
+        mpfr_set(Xc_(i, j), rhs_(Vech(i, j), 0), kRnd);
+        mpfr_set(Xc_(j, i), rhs_(Vech(i, j), 0), kRnd);
+      }
+    summary_.closed_loop_certificate =
+        CertifyPositiveDefinite(Xc_, W_, s_) && DecreasesAlongClosedLoop(Xc_);
+    return summary_.closed_loop_certificate;
   }
 
   // Newton-Kleinman from Pt_ until the certificate holds, after at least min_steps steps. Stops
@@ -538,19 +568,20 @@ class MultiprecisionCareSolver::Impl {
         // At the floor a further step rarely helps; two are allowed before giving up.
         if (++below_tolerance_steps > 2) {
           summary_.precision_short = true;
-          // With Q >= 0 the stabilising P is positive definite and the certificate fails only
-          // for want of precision; with an indefinite Q, P itself may be indefinite, and then
-          // x'Px is no Lyapunov function at any precision.
-          why = p_definite_
+          // With Q > 0 the stabilising P certifies itself and fails only for want of
+          // precision; otherwise X, which also needs the precision to resolve Ac's slowest pole.
+          why = q_definite_
                     ? fmt::format(
-                          "relative residual {:.2e} but the Lyapunov certificate fails "
-                          "(-(Ac'P + P Ac) not positive definite): more precision is needed",
-                          last)
+                          "relative residual {:.2e} but the Lyapunov certificate fails ({}): "
+                          "more precision is needed",
+                          last,
+                          p_definite_ ? "-(Ac'P + P Ac) not positive definite"
+                                      : "P not positive definite")
                     : fmt::format(
-                          "relative residual {:.2e} but P is not positive definite in the "
-                          "working precision: more precision is needed if Q >= 0; with an "
-                          "indefinite Q the stabilising P may be indefinite, which this "
-                          "certificate cannot show",
+                          "relative residual {:.2e} but the closed loop's Lyapunov certificate "
+                          "fails (Q is not positive definite, so x'Xx with Ac'X + X Ac = -I is "
+                          "tried, and X or -(Ac'X + X Ac) is not positive definite): more "
+                          "precision is needed, or P is not the stabilising solution",
                           last);
           return false;
         }
@@ -840,7 +871,7 @@ class MultiprecisionCareSolver::Impl {
   // Solve's (all 0).
   Eigen::VectorXi q_exp_;
   const Eigen::VectorXi zero_exponents_;
-  Mat A_, Q_, Bm_, F_, T_, Rm_, Pt_, PF_, AtP_, PGP_, Res_, Ac_, M_, W_, L_, rhs_;
+  Mat A_, Q_, Bm_, F_, T_, Rm_, Pt_, PF_, AtP_, PGP_, Res_, Ac_, M_, W_, Xc_, L_, rhs_;
   Mat Z_, Zi_, Zlu_, Lhs_, Rhs_;
   Mat Pwarm_, Pprev_, K_;  // the last two certified solutions, newest first
   mutable Mat xs_;         // ApplyGain's scratch
@@ -848,6 +879,7 @@ class MultiprecisionCareSolver::Impl {
   Scalars s_;
   std::vector<Index> piv_;
   bool p_definite_ = false;  // the last certificate's P > 0 test
+  bool q_definite_ = false;  // this solve's Q > 0 (Certified() then needs no X)
   bool have_warm_ = false;
   bool have_previous_warm_ = false;
   bool have_start_scale_ = false;  // SetStartScaling's, for the next Solve only

@@ -15,8 +15,11 @@
 //  - when no warm start converges: Newton's iteration for the sign of the Hamiltonian with norm
 //    scaling, P from [W12; W22 + I] P = -[W11 + I; W21], then the same Newton-Kleinman polish.
 // Certificate (every accepted P): relative residual (as CareRelativeResidual) at or below the
-// tolerance, P > 0 and Q + PGP - Res(P) = -((A - GP)'P + P(A - GP)) > 0, both by Cholesky with a
-// pivot margin, so that V = x'Px is a Lyapunov function of the closed loop and A - GP is Hurwitz.
+// tolerance, and a Lyapunov function V of the closed loop, so that A - GP is Hurwitz. With Q > 0,
+// V = x'Px: P > 0 and Q + PGP - Res(P) = -((A - GP)'P + P(A - GP)) > 0. With Q singular or
+// indefinite that matrix can be singular at any precision (its rank is at most rank(Q) + m), so
+// V = x'Xx with (A - GP)'X + X(A - GP) = -I: X > 0 and -((A - GP)'X + X(A - GP)) > 0. Each
+// definiteness by Cholesky with a pivot margin.
 //
 // MPFR is called directly, not through Boost.Multiprecision: Debian 12's Boost (1.74) keeps one
 // process-wide default precision for its variable-precision type, so two threads solving at two
@@ -66,6 +69,8 @@ struct MultiprecisionCareSummary {
   /// eigenvalues on or so near the imaginary axis that the iteration barely moves them, which
   /// more precision does not change.
   bool sign_iteration_exhausted = false;
+  /// The accepted P was certified through X (Q not positive definite), not through x'Px.
+  bool closed_loop_certificate = false;
   bool IsUsable() const { return status == CareStatus::kSuccess; }
 };
 
