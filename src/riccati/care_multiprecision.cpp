@@ -459,6 +459,7 @@ class MultiprecisionCareSolver::Impl {
 
   // Ac = A - G P = A - F (PF)' (needs PF_ from Residual()).
   void ClosedLoop() {
+    lyapunov_factored_ = false;
     mpfr_ptr t = s_[0];
     for (Index j = 0; j < n_; ++j)
       for (Index i = 0; i < n_; ++i) {
@@ -474,8 +475,10 @@ class MultiprecisionCareSolver::Impl {
   static Index Vech(Index i, Index j) { return j * (j + 1) / 2 + i; }
 
   // L_ = the operator X -> Ac'X + X Ac on symmetric X (in Vech coordinates), LU-factored; false
-  // when it is singular in the working precision.
+  // when it is singular in the working precision. Once per Ac: the closed-loop certificate and
+  // the Newton step that follows it share the factors.
   bool FactorLyapunov() {
+    if (lyapunov_factored_) return true;
     for (Index c = 0; c < N_; ++c)
       for (Index r = 0; r < N_; ++r) mpfr_set_zero(L_(r, c), 1);
     // Row (i, j), column (k, l): the coefficient of x_kl in (Ac'X + X Ac)_ij, with
@@ -494,7 +497,8 @@ class MultiprecisionCareSolver::Impl {
             }
           }
       }
-    return LuFactor(L_, piv_, s_[0]);
+    lyapunov_factored_ = LuFactor(L_, piv_, s_[0]);
+    return lyapunov_factored_;
   }
 
   // Solves Ac'X + X Ac = -Res for symmetric X and adds it to P; false when the Lyapunov
@@ -878,8 +882,9 @@ class MultiprecisionCareSolver::Impl {
   mutable Scalars gain_acc_{1};
   Scalars s_;
   std::vector<Index> piv_;
-  bool p_definite_ = false;  // the last certificate's P > 0 test
-  bool q_definite_ = false;  // this solve's Q > 0 (Certified() then needs no X)
+  bool p_definite_ = false;         // the last certificate's P > 0 test
+  bool q_definite_ = false;         // this solve's Q > 0 (Certified() then needs no X)
+  bool lyapunov_factored_ = false;  // L_ holds the factors for the current Ac_
   bool have_warm_ = false;
   bool have_previous_warm_ = false;
   bool have_start_scale_ = false;  // SetStartScaling's, for the next Solve only
